@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import params as P
-from .density import darkness, to_grey
 from .flow import FLOW_METHODS, FlowProvider, inside
 from .params import option
 from .stipple import Result, Stippler
@@ -154,17 +153,11 @@ class Animator:
     # -- the loop ------------------------------------------------------------------
     def density_of(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(darkness float32 (H, W), grey uint8 (H, W)) of an RGB/grey frame."""
-        if frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3:
-            # the common case, fast: OpenCV's grey (the same Rec. 601 weights as
-            # to_grey) and a 256-entry darkness table
-            import cv2
+        from .density import darkness_table, frame_density
 
-            grey_u8 = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
-            if self._lut is None:
-                self._lut = darkness(np.arange(256, dtype=np.float32) / 255.0, self.dp)
-            return np.ascontiguousarray(self._lut[grey_u8]), grey_u8
-        grey = to_grey(frame)
-        return darkness(grey, self.dp), (grey * 255.0 + 0.5).astype(np.uint8)
+        if self._lut is None:
+            self._lut = darkness_table(self.dp)  # 256 entries: the uint8 RGB fast path
+        return frame_density(frame, self.dp, self._lut)
 
     def frame(self, index: int, frame=None, *, rho=None, grey_u8=None, prepared: Prepared | None = None,
               size_map=None) -> FrameResult:

@@ -48,7 +48,6 @@ __all__ = [
     "advect",
     "sample_flow",
     "inside",
-    "to_grey_u8",
     "upsample_flow",
 ]
 
@@ -81,7 +80,7 @@ def _check_frames(prev, next_, who):
         if img.ndim != 2 or img.dtype != np.uint8:
             raise LbganimError(
                 f"{who}: {label} frame must be 2-D uint8 (H, W) grey, got {img.dtype} {img.shape}"
-                " (use lbganim.flow.to_grey_u8)"
+                " (use lbganim.image.grey_u8)"
             )
         if img.shape[0] < 1 or img.shape[1] < 1:
             raise LbganimError(f"{who}: {label} frame is empty {img.shape}")
@@ -196,43 +195,6 @@ def inside(xy, width, height):
     y = pts[:, 1]
     # NaN compares False, so a NaN point is "outside".
     return (x >= 0.0) & (x < width) & (y >= 0.0) & (y < height)
-
-
-def to_grey_u8(frame):
-    """Convert a frame to the 8-bit single-channel grey that flow providers take.
-
-    Parameters
-    ----------
-    frame : ndarray
-        (H, W), (H, W, 1), (H, W, 3) RGB or (H, W, 4) RGBA (alpha ignored);
-        uint8, uint16 (full range) or float (0 = black, 1 = white; clipped).
-
-    Returns
-    -------
-    ndarray, uint8 (H, W), C-contiguous
-        Luma with Rec. 601 weights (OpenCV's RGB2GRAY).
-    """
-    if not isinstance(frame, np.ndarray):
-        raise LbganimError(f"frame must be a numpy array, got {type(frame).__name__}")
-    a = frame
-    if a.ndim == 3 and a.shape[2] == 1:
-        a = a[:, :, 0]
-    if not (a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (3, 4))):
-        raise LbganimError(f"frame must be (H, W), (H, W, 3) or (H, W, 4), got {frame.shape}")
-    if a.dtype == np.uint8:
-        g = a
-    elif a.dtype == np.uint16:
-        # 65535 / 257 = 255 exactly; round half up.
-        g = ((a.astype(np.uint32) + 128) // 257).astype(np.uint8)
-    elif np.issubdtype(a.dtype, np.floating):
-        if not np.isfinite(a).all():
-            raise LbganimError("frame contains NaN or infinite values")
-        g = (np.clip(a.astype(np.float32), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    else:
-        raise LbganimError(f"frame dtype must be uint8, uint16 or float, got {a.dtype}")
-    if g.ndim == 3:
-        g = cv2.cvtColor(np.ascontiguousarray(g[:, :, :3]), cv2.COLOR_RGB2GRAY)
-    return np.ascontiguousarray(g)
 
 
 # --------------------------------------------------------------------------

@@ -14,7 +14,6 @@ from lbganim.flow import (
     inside,
     make_flow,
     sample_flow,
-    to_grey_u8,
     upsample_flow,
 )
 
@@ -362,16 +361,3 @@ def test_frame_validation(shifted):
     assert p(f0[:, ::2], f1[:, ::2]).shape == (H, W // 2, 2)
 
 
-def test_to_grey_u8():
-    rgb = np.zeros((4, 5, 3), np.uint8)
-    rgb[..., 1] = 255  # pure green: Rec. 601 luma 0.587 * 255 ~ 150
-    g = to_grey_u8(rgb)
-    assert g.dtype == np.uint8 and g.shape == (4, 5) and abs(int(g[0, 0]) - 150) <= 1
-    np.testing.assert_array_equal(to_grey_u8(np.full((3, 3), 0.5)), 128)
-    np.testing.assert_array_equal(to_grey_u8(np.full((3, 3, 1), 65535, np.uint16)), 255)
-    rgba = np.concatenate([rgb, np.zeros((4, 5, 1), np.uint8)], axis=2)
-    np.testing.assert_array_equal(to_grey_u8(rgba), g)
-    with pytest.raises(LbganimError):
-        to_grey_u8(np.zeros((3, 3), np.int64))
-    with pytest.raises(LbganimError):
-        to_grey_u8(np.full((3, 3), np.nan))

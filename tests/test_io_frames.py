@@ -158,8 +158,11 @@ def test_16bit_png_scaled_to_8bit(tmp_path):
 
 
 def test_to_rgb_u8_conversions():
-    flt = np.array([[0.0, 0.5, 1.0, 2.0, -1.0, np.nan]], np.float32)
-    assert to_rgb_u8(flt)[..., 0].tolist() == [[0, 128, 255, 255, 0, 0]]
+    flt = np.array([[0.0, 0.5, 1.0, 2.0, -1.0]], np.float32)
+    assert to_rgb_u8(flt)[..., 0].tolist() == [[0, 128, 255, 255, 0]]
+    for bad in (np.nan, np.inf):  # as `lbganim image` refuses them
+        with pytest.raises(LbganimError, match="NaN or infinite"):
+            to_rgb_u8(np.array([[0.5, bad]], np.float32))
     ga = np.array([[[0, 0], [0, 255], [255, 0]]], np.uint8)  # grey + alpha
     assert to_rgb_u8(ga)[..., 1].tolist() == [[255, 0, 255]]
     assert to_rgb_u8(np.array([[True, False]]))[..., 2].tolist() == [[255, 0]]

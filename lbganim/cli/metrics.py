@@ -52,9 +52,7 @@ def _fmt(v):
 
 
 def measure(args):
-    import numpy as np
-
-    from ..density import darkness, to_grey
+    from ..density import darkness_table, frame_density
     from ..flow import ZoomFlow, make_flow
     from ..io.points import load_points
     from ..metrics import coherence as M
@@ -84,10 +82,10 @@ def measure(args):
     if tuple(src.size) != (w, h):
         raise LbganimError(f"--source frames are {src.size[0]}x{src.size[1]} but the points are {w}x{h}")
     prev = None
+    lut = darkness_table()
     with src:
         for k, (_, img) in enumerate(src):
-            g = to_grey(img)
-            cur = (darkness(g), (g * 255 + 0.5).astype(np.uint8))
+            cur = frame_density(img, table=lut)  # the render's own density and grey
             if prev is not None:
                 f = flow(prev[1], cur[1])
                 r = M.pair(frames[k - 1], frames[k], f)

@@ -11,9 +11,9 @@ Everything that reads pictures for an animation goes through :func:`open_source`
 ...         print(src.warning)
 
 Every frame is a fresh, writable, C-contiguous ``uint8`` array of shape ``(H, W, 3)`` in RGB order that
-the caller owns. Conversion happens here, at the boundary (see :func:`to_rgb_u8`): grey is replicated,
-RGBA / grey+alpha is composited over white, 16-bit and other integer types are scaled to 8 bits, floats
-are taken as [0, 1] and scaled.
+the caller owns. Conversion happens here, at the boundary (:func:`lbganim.image.to_rgb_u8`): grey is
+replicated, RGBA / grey+alpha is composited over white, 16-bit and other integer types are scaled to 8
+bits, floats are taken as [0, 1] and scaled (NaN or inf is an error).
 
 Readers
 -------
@@ -23,8 +23,8 @@ Readers
   ``frames`` with ``-frames:v`` so ffmpeg stops early. Every decoded frame is delivered exactly once
   (``-fps_mode passthrough``: no duplication or dropping for variable-frame-rate files).
 * Animated GIFs stream through Pillow (transparent pixels become white).
-* Images (``.png .jpg .jpeg .tif .tiff .bmp .webp``) decode through OpenCV (16-bit and float TIFF kept
-  at full depth until conversion; JPEG EXIF orientation applied).
+* Images (``.png .jpg .jpeg .tif .tiff .bmp .webp``) decode through :mod:`lbganim.image`, the reader
+  ``lbganim image`` uses too (EXIF orientation, CMYK, 16-bit and float kept until conversion).
 """
 from __future__ import annotations
 
@@ -43,7 +43,12 @@ from typing import Iterator
 import cv2
 import numpy as np
 
+from lbganim import image as _image
 from lbganim.errors import LbganimError
+from lbganim.image import to_rgb_u8
+from lbganim.memory import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL
+
+_FRAME_WORK = STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL
 
 __all__ = [
     "DEFAULT_FPS",
@@ -77,63 +82,6 @@ _GLOB_MAGIC = re.compile(r"[*?\[]")
 # conversion helpers
 # --------------------------------------------------------------------------------------------------
 
-def to_rgb_u8(image) -> np.ndarray:
-    """Convert any decoded picture to a C-contiguous ``uint8`` RGB array.
-
-    Parameters
-    ----------
-    image : array_like, shape (H, W), (H, W, 1), (H, W, 2), (H, W, 3) or (H, W, 4)
-        Grey, grey + alpha, RGB or RGBA in RGB channel order. dtype ``uint8``; ``uint16`` and other
-        integer types (scaled by the type's maximum, negative values clipped to 0); ``bool``; or float
-        (taken as [0, 1], clipped, NaN → 0).
-
-    Returns
-    -------
-    numpy.ndarray, shape (H, W, 3), dtype uint8
-        RGB, C-contiguous. Alpha is composited over white (``c·a + (1 − a)`` in linear [0, 1] values
-        of the stored encoding); rounding is to nearest. A C-contiguous ``uint8`` RGB input is returned
-        as is (no copy).
-
-    Raises
-    ------
-    LbganimError
-        If the shape or dtype cannot be a picture.
-    """
-    a = np.asarray(image)
-    if a.ndim == 3 and a.shape[2] == 1:
-        a = a[:, :, 0]
-    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] not in (2, 3, 4)) or a.size == 0:
-        raise LbganimError(f"cannot use an array of shape {a.shape} as a picture "
-                           "(expected (H, W), (H, W, 1), (H, W, 2), (H, W, 3) or (H, W, 4))")
-    channels = 1 if a.ndim == 2 else a.shape[2]
-    if a.dtype == np.uint8 and channels in (1, 3):
-        if channels == 1:
-            return cv2.cvtColor(np.ascontiguousarray(a), cv2.COLOR_GRAY2RGB)
-        return np.ascontiguousarray(a)
-
-    if a.dtype == np.bool_:
-        f = a.astype(np.float32)
-    elif a.dtype.kind == "u" or a.dtype.kind == "i":
-        info = np.iinfo(a.dtype)
-        f = np.clip(a, 0, None).astype(np.float32) / np.float32(info.max)
-    elif a.dtype.kind == "f":
-        f = np.nan_to_num(a.astype(np.float32, copy=False), nan=0.0, posinf=1.0, neginf=0.0)
-        f = np.clip(f, 0.0, 1.0)
-    else:
-        raise LbganimError(f"cannot use an array of dtype {a.dtype} as a picture")
-
-    if channels in (2, 4):
-        alpha = f[..., -1:]
-        f = f[..., :-1] * alpha + (1.0 - alpha)
-        channels -= 1
-    if f.ndim == 3 and channels == 1:
-        f = f[..., 0]
-    out = np.rint(f * np.float32(255.0)).astype(np.uint8)
-    if out.ndim == 2:
-        out = cv2.cvtColor(out, cv2.COLOR_GRAY2RGB)
-    return np.ascontiguousarray(out)
-
-
 def natural_sort_key(text: str):
     """Sort key that orders embedded numbers by value: ``frame2`` before ``frame10``.
 
@@ -152,65 +100,16 @@ def natural_sort_key(text: str):
     return (key, text)
 
 
-def _imdecode(path: Path) -> np.ndarray | None:
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError as exc:
-        raise LbganimError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
-    if data.size == 0:
-        return None
-    if path.suffix.lower() in (".jpg", ".jpeg"):
-        flags = cv2.IMREAD_COLOR  # applies the EXIF orientation
-    else:
-        flags = cv2.IMREAD_UNCHANGED  # keeps 16-bit / float depth and alpha
-    try:
-        return cv2.imdecode(data, flags)
-    except cv2.error:
-        return None
-
-
 def read_image(path) -> np.ndarray:
-    """Read one image file as ``uint8`` RGB.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-
-    Returns
-    -------
-    numpy.ndarray, shape (H, W, 3), dtype uint8
-        See :func:`to_rgb_u8` for the conversions applied.
-
-    Raises
-    ------
-    LbganimError
-        If the file is missing or is not a readable image.
-    """
-    path = Path(path)
-    img = _imdecode(path)
-    if img is None:
-        raise LbganimError(f"{path}: not a readable image (corrupt, empty or not an image file)")
-    if img.ndim == 3 and img.shape[2] == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    elif img.ndim == 3 and img.shape[2] == 4:
-        img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)
-    return to_rgb_u8(img)
+    """Read one image file as a ``uint8`` (H, W, 3) RGB frame: :func:`lbganim.image.read_image`
+    (EXIF orientation, CMYK, 16-bit, float, alpha) then :func:`lbganim.image.to_rgb_u8`."""
+    return to_rgb_u8(_image.read_image(path, work_per_pixel=_FRAME_WORK))
 
 
 def _header_size(path: Path):
-    """(W, H) from the file header via Pillow (cheap: no decoding), or None if Pillow cannot tell."""
-    try:
-        from PIL import Image
-
-        with Image.open(path) as im:
-            w, h = im.size
-            if path.suffix.lower() in (".jpg", ".jpeg"):
-                orientation = im.getexif().get(0x0112, 1)
-                if orientation in (5, 6, 7, 8):
-                    w, h = h, w
-            return int(w), int(h)
-    except Exception:  # noqa: BLE001 - any failure just means "not known from the header"
-        return None
+    """(W, H) as displayed, from the file header (nothing decoded), or None."""
+    head = _image.read_header(path)
+    return None if head is None else (head.width, head.height)
 
 
 # --------------------------------------------------------------------------------------------------
