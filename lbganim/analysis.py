@@ -59,7 +59,6 @@ from .kernels._jit import jit
 from .params import DensityParams, StippleParams
 from .stipple import History, Stippler, cell_diameters, ink, lbg_update
 
-SAMPLE_IMAGE = Path(__file__).resolve().parents[1] / "samples" / "hopper.jpg"
 
 #: relative tolerance of the periodic iteration's mass check (sum of the originals'
 #: masses against one period's total)
@@ -176,21 +175,15 @@ def dot_size_for(rho: np.ndarray, n: int) -> float:
 
 
 def sample_density(width: int) -> tuple[np.ndarray, str]:
-    """A photograph's darkness map ``width`` pixels wide: samples/hopper.jpg when present,
-    else a synthetic smooth-noise-plus-gradient density (returned name says which)."""
+    """A photograph's darkness map ``width`` pixels wide: the shipped samples/hopper.jpg
+    (returned with its name)."""
     import cv2
 
     from . import density as D
+    from .image import sample
 
-    if SAMPLE_IMAGE.exists():
-        g = D.to_grey(D.read_image(SAMPLE_IMAGE))
-        name = "samples/hopper.jpg"
-    else:
-        rng = np.random.default_rng(12345)
-        a = cv2.GaussianBlur(rng.random((600, 512)).astype(np.float32), (0, 0), 16.0)
-        a = (a - a.min()) / (np.ptp(a) + 1e-9)
-        g = np.clip(1.0 - (0.6 * a + 0.4 * np.linspace(0, 1, 512, dtype=np.float32)[None]), 0, 1)
-        name = "synthetic smooth noise + gradient"
+    g = D.to_grey(D.read_image(sample()))
+    name = "samples/hopper.jpg"
     h, w = g.shape
     if width != w:
         g = cv2.resize(g, (width, max(1, round(width * h / w))), interpolation=cv2.INTER_AREA)
@@ -556,11 +549,16 @@ def paper_lbg(st: Stippler, tolerance: float = 0.0):
     """
     if len(st.xy) == 0:
         st.init_random()
-    st.params = st.params.replace(tolerance=tolerance)
-    its = st.iterate()
-    h = st.history
-    converged = h.splits[-1] + h.removals[-1] <= tolerance * h.points[-1]
-    st.relax(st.params.relax_iterations)
+    base = st.params
+    # through the stippler's own setter, and back: the caller's parameters stay its own
+    st.set_params(base.replace(tolerance=tolerance))
+    try:
+        its = st.iterate()
+        h = st.history
+        converged = h.splits[-1] + h.removals[-1] <= tolerance * h.points[-1]
+        st.relax(base.relax_iterations)
+    finally:
+        st.set_params(base)
     return its, bool(converged)
 
 

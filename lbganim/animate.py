@@ -15,34 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import params as P
-from .flow import FLOW_METHODS, FlowProvider, inside
-from .params import option
+from .flow import FlowProvider, inside
+from .params import AnimateParams  # noqa: F401 - defined with every group in params
 from .stipple import Result, Stippler
-
-
-@P.register
-@dataclass(frozen=True)
-class AnimateParams(P.ParamGroup):
-    """Per-frame stippling of an animation."""
-
-    section = "animate"
-    frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
-    frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
-    frame_balance: bool = option(True, help="the first iteration of a frame also splits/removes the most "
-                                            "off cells until the ink matches the tone (else a zoom fades)")
-    frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
-    frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
-    flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
-    flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
-    scene_cut: float = option(0.12, gt=0.0, hi=1.0,
-                              help="mean flow-compensated grey difference (0..1) that marks a scene cut")
-    scene_cut_ratio: float = option(4.0, gt=1.0, hi=1000.0,
-                                    help="... and how many times the recent median it must exceed")
-
-    def _check_together(self):
-        if self.frame_lower >= self.frame_upper:
-            raise P.LbganimError(f"animate.frame_lower ({self.frame_lower}) must be below "
-                                 f"animate.frame_upper ({self.frame_upper})")
 
 
 @dataclass

@@ -33,8 +33,6 @@ import numpy as np
 
 from .errors import LbganimError
 
-SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "hopper.jpg"
-
 #: (side in pixels, points) of the scaling table
 SIZES = ((256, 2_000), (512, 8_000), (1024, 30_000), (2048, 120_000))
 SIZES_QUICK = SIZES[:3]
@@ -47,17 +45,13 @@ TARGET_CACHED_S = 2.0
 # -- inputs ------------------------------------------------------------------------------------
 def sample_density(width: int, height: int) -> np.ndarray:
     """The sample photograph as a darkness map of ``width`` x ``height`` (centre-cropped to
-    the aspect ratio, then resized); a smooth synthetic image when the sample is missing."""
+    the aspect ratio, then resized)."""
     import cv2
 
     from . import density as D
+    from .image import sample
 
-    if SAMPLE.exists():
-        g = D.to_grey(D.read_image(SAMPLE))
-    else:
-        rng = np.random.default_rng(0)
-        g = cv2.GaussianBlur(rng.random((600, 512)).astype(np.float32), (0, 0), 12)
-        g = (g - g.min()) / (np.ptp(g) + 1e-9)
+    g = D.to_grey(D.read_image(sample()))
     h, w = g.shape
     aspect = width / height
     if w / h > aspect:

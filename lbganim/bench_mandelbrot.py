@@ -18,8 +18,9 @@ def run(quick: bool = False) -> None:
     import numba
 
     from . import params as P
-    from .animate import AnimateParams, Animator
-    from .cli.mandelbrot import MandelbrotParams, frames
+    from .animate import Animator
+    from .mandelbrot import zoom_frames as frames
+    from .params import AnimateParams, MandelbrotParams
     from .flow import ZoomFlow
     from .warmup import warmup
 

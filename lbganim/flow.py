@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from .errors import LbganimError
+from .params import FLOW_METHODS  # the parameter table names the methods
 from .kernels.advect import sample_flow_bilinear
 
 __all__ = [
@@ -52,7 +53,6 @@ __all__ = [
 ]
 
 #: Method names accepted by :func:`make_flow`.
-FLOW_METHODS = ("dis-ultrafast", "dis-fast", "dis-medium", "farneback", "tvl1")
 
 
 # --------------------------------------------------------------------------

@@ -174,6 +174,19 @@ def orient(img: np.ndarray, orientation: int) -> np.ndarray:
     return img
 
 
+def sample(name: str = "hopper.jpg") -> Path:
+    """Path of a sample picture shipped with the package (``lbganim/samples/``).
+
+    ``hopper.jpg``: official U.S. Navy photograph of Grace Hopper (public domain).
+    """
+    from importlib.resources import files
+
+    p = Path(str(files("lbganim").joinpath("samples", name)))
+    if not p.is_file():
+        raise LbganimError(f"sample picture {name} is missing from the installed package ({p})")
+    return p
+
+
 # ---------------------------------------------------------------------------------------
 # conversions
 # ---------------------------------------------------------------------------------------

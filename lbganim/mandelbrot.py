@@ -35,8 +35,6 @@ DEFAULT_CENTER = (-0.7756837680090538, 0.1364673682946901)
 DEFAULT_START_WIDTH = 4.5
 #: Escape radius; large so that the smooth count's error (~ 1 / ln R) is invisible.
 ESCAPE_RADIUS = 256.0
-#: Largest supersampling factor (samples per pixel side).
-MAX_SUPERSAMPLE = 4
 #: Largest iteration budget accepted (a frame at this budget already takes minutes).
 MAX_ITER_LIMIT = 10_000_000
 
@@ -338,7 +336,7 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
     view : MandelbrotView
         What to draw; must be at least ``PRECISION_LIMIT`` wide.
     supersample : int
-        Samples per pixel side, 1..4.
+        Samples per pixel side (bounds: ``MandelbrotParams.supersample``).
     max_iter : int, optional
         Iteration budget; default ``escape_budget(view.width, start_width)``. Points that
         escape after more iterations count as inside, so for the same complex point to
@@ -352,7 +350,7 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
     paper, ink, inside, line_ink : float
         Darkness (in [0, 1]) of the paper, the band centres, the interior and the pen.
     line_px : float
-        Pen width in output pixels, 0..16 (0: no pen).
+        Pen width in output pixels (0: no pen; bounds: ``MandelbrotParams.line_px``).
     fade : bool
         Fade bands finer than a pixel.
 
@@ -366,22 +364,25 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
     LbganimError
         A view narrower than ``PRECISION_LIMIT`` or any parameter out of range.
     """
+    from .params import MandelbrotParams as MP
+    from .params import check_value
+
     check_view(view)
-    supersample = _int_in(supersample, "supersample", 1, MAX_SUPERSAMPLE)
+    # the parameter table's bounds, the ones the CLI and config files are checked against
+    supersample = check_value(MP, "supersample", supersample)
     if max_iter is None:
         max_iter = escape_budget(view.width, start_width)
     max_iter = _int_in(max_iter, "max_iter", 1, MAX_ITER_LIMIT)
-    period = _positive_float(period, "period")
+    period = check_value(MP, "period", period)
+    paper = check_value(MP, "paper", paper)
+    ink = check_value(MP, "ink", ink)
+    inside = check_value(MP, "inside", inside)
+    line_px = check_value(MP, "line_px", line_px)
+    # not parameters of the table (fixed by the zoom): checked here alone
     gamma = _finite_float(gamma, "gamma")
     if not 0.25 <= gamma <= 64.0:
         raise LbganimError(f"gamma must be in [0.25, 64], got {gamma!r}")
-    paper = _unit(paper, "paper")
-    ink = _unit(ink, "ink")
-    inside = _unit(inside, "inside")
     line_ink = _unit(line_ink, "line_ink")
-    line_px = _finite_float(line_px, "line_px")
-    if not 0.0 <= line_px <= 16.0:
-        raise LbganimError(f"line_px must be in [0, 16], got {line_px!r}")
     if not isinstance(fade, (bool, np.bool_)):
         raise LbganimError(f"fade must be True or False, got {fade!r}")
     out = np.empty((view.out_h, view.out_w), dtype=np.float32)
@@ -389,3 +390,17 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
                     supersample, max_iter, ESCAPE_RADIUS ** 2, period, gamma, paper, ink,
                     inside, line_px, line_ink, bool(fade), out)
     return out
+
+
+def zoom_frames(mp):
+    """Yield (k, (darkness, grey_u8)) of every frame of the zoom ``mp``
+    (a :class:`~lbganim.params.MandelbrotParams`)."""
+    w, h = mp.size()
+    for k in range(mp.frames):
+        view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=mp.center,
+                         start_width=mp.start_width)
+        rho = render_density(view, supersample=mp.supersample, start_width=mp.start_width,
+                             max_iter=escape_budget(view.width, mp.start_width, mp.escape_base),
+                             period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
+                             line_px=mp.line_px)
+        yield k, (rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8))

@@ -196,15 +196,101 @@ class RenderParams(ParamGroup):
     dot_scale: float = option(1.0, gt=0.0, hi=10.0, help="drawn diameter / ink diameter (shrink dots to inspect)")
 
 
+#: optical flow methods (lbganim.flow implements them)
+FLOW_METHODS = ("dis-ultrafast", "dis-fast", "dis-medium", "farneback", "tvl1")
+
+
+@dataclass(frozen=True)
+class AnimateParams(ParamGroup):
+    """Per-frame stippling of an animation."""
+
+    section = "animate"
+    frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
+    frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
+    frame_balance: bool = option(True, help="the first iteration of a frame also splits/removes the most "
+                                            "off cells until the ink matches the tone (else a zoom fades)")
+    frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
+    frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
+    flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
+    flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
+    scene_cut: float = option(0.12, gt=0.0, hi=1.0,
+                              help="mean flow-compensated grey difference (0..1) that marks a scene cut")
+    scene_cut_ratio: float = option(4.0, gt=1.0, hi=1000.0,
+                                    help="... and how many times the recent median it must exceed")
+
+    def _check_together(self):
+        if self.frame_lower >= self.frame_upper:
+            raise LbganimError(f"animate.frame_lower ({self.frame_lower}) must be below "
+                               f"animate.frame_upper ({self.frame_upper})")
+
+
+#: picture sides the Mandelbrot zoom accepts
+MANDELBROT_SIDES = (8, 8192)
+
+
+@dataclass(frozen=True)
+class MandelbrotParams(ParamGroup):
+    """The zoom: target, depth per frame, frame count and picture size; the density's look.
+
+    These bounds are the only ones: :func:`lbganim.mandelbrot.render_density` checks its
+    arguments against this table too.
+    """
+
+    section = "mandelbrot"
+    center: tuple = option((-0.7756837680090538, 0.1364673682946901), nargs=2,
+                           help="zoom target RE IM, kept at the picture's centre")
+    start_width: float = option(0.04, gt=0.0, help="complex-plane width of frame 0 (4.5 shows the whole set)")
+    zoom: float = option(1.025, gt=1.0, hi=2.0, help="scale factor per frame")
+    frames: int = option(150, lo=1, hi=100_000, help="number of frames")
+    resolution: str = option("640x360", help="picture size WIDTHxHEIGHT in pixels")
+    supersample: int = option(2, lo=1, hi=4, help="fractal samples per pixel side (anti-aliasing)")
+    escape_base: int = option(256, lo=16, hi=1_000_000, help="escape iterations per decade of zoom")
+    fps: float = option(25.0, gt=0.0, hi=240.0, help="frame rate of the outputs")
+    period: float = option(0.2, gt=0.0, hi=10.0,
+                           help="contour bands: one per factor exp(period) of the escape time")
+    paper: float = option(0.02, lo=0.0, hi=1.0, help="darkness of the light background between bands")
+    ink: float = option(0.6, lo=0.0, hi=1.0, help="darkness of the bands' cores")
+    inside: float = option(1.0, lo=0.0, hi=1.0, help="darkness inside the set")
+    line_px: float = option(1.5, lo=0.0, hi=16.0, help="width in pixels of the pen along the set's boundary")
+
+    def size(self) -> tuple[int, int]:
+        try:
+            w, h = (int(v) for v in self.resolution.lower().split("x"))
+        except ValueError:
+            raise LbganimError(f"mandelbrot.resolution must be WIDTHxHEIGHT (got {self.resolution!r})") from None
+        lo, hi = MANDELBROT_SIDES
+        if not (lo <= w <= hi and lo <= h <= hi):
+            raise LbganimError(f"mandelbrot.resolution must be between {lo}x{lo} and {hi}x{hi} "
+                               f"(got {self.resolution})")
+        return w, h
+
+    def _check_together(self):
+        self.size()
+        from .mandelbrot import check_zoom
+
+        check_zoom(self.start_width, self.zoom, self.frames)
+
+
 GROUPS: dict[str, type[ParamGroup]] = {
-    g.section: g for g in (StippleParams, DensityParams, RenderParams)
+    g.section: g for g in (StippleParams, DensityParams, RenderParams, AnimateParams, MandelbrotParams)
 }
 
 
 def register(group: type[ParamGroup]) -> type[ParamGroup]:
-    """Add a parameter group defined elsewhere (video, flow, mandelbrot, ...)."""
+    """Add a parameter group defined elsewhere (an extension's own section)."""
     GROUPS[group.section] = group
     return group
+
+
+def check_value(group: type[ParamGroup], name: str, value):
+    """``value`` converted and checked against the table's bounds for ``group.name``
+    (for functions that take one parameter outside its group)."""
+    f = next((f for f in fields(group) if f.name == name), None)
+    if f is None:
+        raise KeyError(f"{group.section}.{name}")
+    v = _coerce(group.section, f, value)
+    _check(group.section, f, v)
+    return v
 
 
 def read_toml(path) -> dict[str, dict[str, Any]]:
@@ -244,23 +330,20 @@ def build(group: type[ParamGroup], *layers: dict[str, Any] | None) -> ParamGroup
     return group(**merged)
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, (tuple, list)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    s = str(v).replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{s}"'
+def _comment(text: str) -> str:
+    """A TOML comment line: control characters (bar tab) are not allowed in comments."""
+    return "# " + "".join(c if c.isprintable() or c == "\t" else f"\\x{ord(c):02x}" for c in text)
 
 
 def to_toml(groups: list[ParamGroup], header: str = "") -> str:
-    """Serialise parameter groups as TOML that :func:`read_toml` reads back (None omitted)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    for g in groups:
-        lines.append(f"\n[{g.section}]")
-        for k, v in g.to_dict().items():
-            if v is not None:
-                lines.append(f"{k} = {_toml_value(v)}")
-    return "\n".join(lines).lstrip("\n") + "\n"
+    """Serialise parameter groups as TOML that :func:`read_toml` reads back (None omitted).
+
+    Values are written by tomli-w (strings escaped whatever they hold); ``header``
+    becomes comment lines, any control character in it escaped.
+    """
+    import tomli_w
+
+    data = {g.section: {k: (list(v) if isinstance(v, tuple) else v)
+                        for k, v in g.to_dict().items() if v is not None} for g in groups}
+    head = "".join(_comment(line) + "\n" for line in header.split("\n")) if header else ""
+    return head + tomli_w.dumps(data)

@@ -103,3 +103,29 @@ def test_nan_frames_refused_by_video_as_by_image(tmp_path, capsys):
 def test_to_rgb_u8_rejects_non_finite():
     with pytest.raises(LbganimError):
         to_rgb_u8(np.array([[np.inf, 0.0]]))
+
+
+def test_sample_ships_inside_the_package():
+    import tomllib
+    from pathlib import Path
+
+    import lbganim
+    from lbganim.image import sample
+
+    p = sample()
+    assert p.parent == Path(lbganim.__file__).parent / "samples" and read_image(p).shape == (600, 512, 3)
+    meta = tomllib.loads((Path(lbganim.__file__).parents[1] / "pyproject.toml").read_text())
+    assert "samples/*.jpg" in meta["tool"]["setuptools"]["package-data"]["lbganim"]
+    with pytest.raises(LbganimError, match="missing"):
+        sample("no-such.jpg")
+
+
+def test_paper_lbg_leaves_the_callers_params():
+    from lbganim.analysis import paper_lbg
+    from lbganim.params import StippleParams
+    from lbganim.stipple import Stippler
+
+    p = StippleParams(size=6.0, tolerance=0.01)
+    st = Stippler(np.full((24, 24), 0.5, np.float32), p)
+    paper_lbg(st, tolerance=0.0)
+    assert st.params is p

@@ -9,8 +9,6 @@ from . import _common as C
 
 
 def add_parser(sub):
-    from ..animate import AnimateParams
-
     p = sub.add_parser(
         "video", help="stipple a video or an image sequence",
         description="Stipple a video (mp4, avi, mov, mkv, webm, gif), a directory or glob of "
@@ -25,7 +23,7 @@ def add_parser(sub):
     p.add_argument("--frames", type=int, help="number of frames to render (default: all)")
     p.add_argument("--resize", help="scale the input: a factor (0.5) or a size (640x360)")
     C.add_config(p)
-    C.add_group(p, AnimateParams)
+    C.add_group(p, P.AnimateParams)
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
@@ -61,7 +59,7 @@ def parse_resize(text):
 
 
 def run(args) -> int:
-    from ..animate import AnimateParams, Animator
+    from ..animate import Animator
     from ..flow import make_flow
     from ..io.frames import open_source
     from ..pipeline import parse_outputs, print_summary, render_animation
@@ -76,7 +74,7 @@ def run(args) -> int:
         raise LbganimError(f"--start must be >= 0 (got {args.start})")
     if args.fps is not None and not 0 < args.fps <= 1000:
         raise LbganimError(f"--fps must be in (0, 1000] (got {args.fps})")
-    ap, sp, dp, rp = C.resolve(args, AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+    ap, sp, dp, rp = C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
     source = open_source(args.input, start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
     flow = make_flow(ap.flow, scale=ap.flow_scale)
