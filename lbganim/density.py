@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import LbganimError
 from .image import read_image, to_grey  # noqa: F401 - the one reader and grey, re-exported
-from .memory import STIPPLE_BYTES_PER_PIXEL
+from .limits import STIPPLE_BYTES_PER_PIXEL
 from .params import DensityParams
 
 

@@ -213,12 +213,9 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
 
 
 def _write_png(path, img):
-    import imageio.v3 as iio
+    from .io.sinks import write_png  # the one PNG writer
 
-    from .io.atomic import atomic_path
-
-    with atomic_path(path) as tmp:
-        iio.imwrite(tmp, img, extension=".png")
+    write_png(path, img)
 
 
 def print_summary(stats: RenderStats, outputs, points_dir, file=None):

@@ -6,6 +6,16 @@ import numpy as np
 from .kernels import render as K
 
 
+def xml_text(text) -> str:
+    """Text safe inside an XML element: markup escaped, characters XML 1.0 forbids
+    (control characters, lone surrogates) replaced by U+FFFD."""
+    from xml.sax.saxutils import escape
+
+    clean = "".join(c if (c in "\t\n\r" or 0x20 <= ord(c) < 0xD800 or 0xE000 <= ord(c) < 0xFFFE
+                          or ord(c) >= 0x10000) else "\ufffd" for c in str(text))
+    return escape(clean)
+
+
 def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
     """uint8 (round(H*scale), round(W*scale)) image of black dots on white.
 
@@ -33,7 +43,7 @@ def svg(xy, diameter, width, height, *, dot_scale=1.0, title="lbganim stipple") 
     head = (f'<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" '
             f'width="{width}" height="{height}" viewBox="0 0 {width} {height}">\n'
-            f"<title>{title}</title>\n"
+            f"<title>{xml_text(title)}</title>\n"
             f'<rect width="{width}" height="{height}" fill="white"/>\n<g fill="black">\n')
     body = "".join(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="{q:.3f}"/>\n'
                    for (x, y), q in zip(xy.tolist(), r.tolist()))

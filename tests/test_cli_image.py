@@ -274,21 +274,25 @@ def test_missing_output_flag_exits_2(image, capsys):
     assert "-o" in capsys.readouterr().err
 
 
-def test_failed_write_leaves_no_partial_file(tmp_path, image, monkeypatch):
-    """A writer that dies half-way: the target never appears and the temp file is gone."""
-    import imageio.v3 as iio
+def test_failed_write_leaves_no_partial_file(tmp_path, image, monkeypatch, capsys):
+    """A disk that fills half-way through the PNG: one line, exit 2, the target never
+    appears and the temp file is gone."""
+    import errno
 
-    def broken(path, img, **kw):
-        Path(path).write_bytes(b"\x89PNG half")
-        raise OSError("disk full")
+    from lbganim.io import sinks
+    from lbganim.io.atomic import atomic_path
 
-    monkeypatch.setattr(iio, "imwrite", broken)
+    def full(path, data):
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data[: len(data) // 2])
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+
+    monkeypatch.setattr(sinks, "write_bytes", full)
     out = tmp_path / "o"
-    try:
-        rc = main(["image", str(image), "-o", str(out / "a.npz"), "-o", str(out / "a.png"), "--size", "8", "-q"])
-    except OSError:
-        rc = None
-    assert rc != 0
+    rc = run(image, "-o", out / "a.npz", "-o", out / "a.png", "--size", "8", "-q")
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "No space left on device" in err
     assert not (out / "a.png").exists()
     no_part_files(tmp_path)
 

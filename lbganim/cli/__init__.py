@@ -23,7 +23,9 @@ def _load(name):
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = argparse.ArgumentParser(
+    from ._common import ArgumentParser
+
+    p = ArgumentParser(
         prog="lbganim",
         description="Stipple images, videos and a Mandelbrot zoom with Weighted Linde-Buzo-Gray "
                     "stippling (Deussen et al. 2017), coherent from frame to frame.",
@@ -37,11 +39,46 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Stopped(BaseException):
+    """A stop signal (SIGTERM, SIGHUP) turned into an exception, so every ``finally`` and
+    atomic write cleans up on the way out, as for Ctrl-C."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_stopped(signum, frame):
+    raise Stopped(signum)
+
+
+def _catch_stop_signals():
+    """SIGTERM and SIGHUP raise :class:`Stopped` (main thread only; returns the old handlers)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    old = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            old[sig] = signal.signal(sig, _raise_stopped)
+    return old
+
+
 def main(argv=None) -> int:
+    import signal
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    old = _catch_stop_signals()
     try:
         return int(args.run(args) or 0)
+    except Stopped as e:
+        name = signal.Signals(e.signum).name
+        print(f"lbganim {args.command}: stopped by {name}; no partial output was left", file=sys.stderr)
+        return 128 + e.signum
     except LbganimError as e:
         print(f"lbganim {args.command}: error: {e}", file=sys.stderr)
         return 2
@@ -49,6 +86,13 @@ def main(argv=None) -> int:
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
         print(f"lbganim {args.command}: error: cannot access{where}: {e.strerror or e}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print(f"lbganim {args.command}: error: out of memory (try a smaller input or fewer dots)",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
-        print(f"lbganim {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(f"lbganim {args.command}: interrupted; no partial output was left", file=sys.stderr)
+        return 128 + signal.SIGINT
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)

@@ -2,12 +2,21 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import fields
 from pathlib import Path
 
 from .. import params as P
 from ..errors import LbganimError
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: the message and a pointer to --help, not the usage block."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -93,3 +102,42 @@ def show_progress(args) -> bool:
 
 def warn(msg: str):
     print(f"lbganim: warning: {msg}", file=sys.stderr)
+
+
+def _real(p) -> str:
+    return os.path.realpath(os.fspath(p))
+
+
+def refuse_overwrite(outputs, inputs):
+    """Refuse, before any work, an output (sidecars included) that resolves to an input of
+    the same run: the same resolved path, or the same file under another name (a hard
+    link), as ``os.path.samefile`` tells."""
+    by_path, by_inode = {}, {}
+    for i in inputs:
+        if not i:
+            continue
+        by_path.setdefault(_real(i), i)
+        try:
+            st = os.stat(i)
+        except OSError:
+            continue
+        by_inode.setdefault((st.st_dev, st.st_ino), i)
+    for o in outputs:
+        if not o:
+            continue
+        hit = by_path.get(_real(o))
+        if hit is None and by_inode:
+            try:
+                st = os.stat(o)
+            except OSError:
+                st = None
+            if st is not None:
+                hit = by_inode.get((st.st_dev, st.st_ino))
+        if hit is not None:
+            raise LbganimError(f"output {o} would overwrite the input {hit}: choose another output name")
+
+
+def sidecar(path) -> Path:
+    """NAME.config.toml beside an output: where the parameters used are saved."""
+    p = Path(path)
+    return p.with_name(p.stem + ".config.toml")

@@ -34,16 +34,27 @@ def add_parser(sub):
 
 
 def run(args) -> int:
+    from ..limits import STIPPLE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL_EXTRA_TABLES, check_dots
     from ..stipple import Stippler
     from ..warmup import warmup
 
     C.check_outputs(args.output, OUTPUTS)
     sp, dp, rp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams)
-    grey = D.to_grey(D.read_image(args.input))
+    config_out = None if args.no_config_file else C.sidecar(args.output[0])
+    if config_out is not None:
+        C.check_writable(config_out)
+    C.refuse_overwrite(args.output + [config_out], [args.input, sp.size_map, args.config])
+    # the decode, the stippler's tables and a PNG at --scale, estimated from the header
+    work = STIPPLE_BYTES_PER_PIXEL_EXTRA_TABLES if sp.size_model in ("variance", "map") \
+        else STIPPLE_BYTES_PER_PIXEL
+    if any(Path(o).suffix.lower() == ".png" for o in args.output):
+        work += 5 * rp.scale ** 2
+    grey = D.to_grey(D.read_image(args.input, work_per_pixel=work))
     if np.all(grey >= 1.0 - 1e-6) and not dp.invert:
         C.warn(f"{args.input} is blank (all white): only the minimal darkness "
                f"{dp.epsilon} is stippled")
     rho = D.darkness(grey, dp)
+    check_dots(sp, rho.shape[1], rho.shape[0], float(rho.sum(dtype=np.float64)), what=str(args.input))
     smap = D.load_map(sp.size_map, rho.shape) if sp.size_model == "map" else None
     warmup()
     st = Stippler(rho, sp, size_map=smap)
@@ -52,31 +63,27 @@ def run(args) -> int:
     if bar:
         bar.close()
     write_outputs(res, args.output, rp, args.input)
-    if not args.no_config_file:
+    if config_out is not None:
         from ..io.atomic import write_text
 
-        first = Path(args.output[0])
-        write_text(first.with_name(first.stem + ".config.toml"),
-                   P.to_toml([sp, dp, rp], header=f"lbganim image {args.input}"))
+        write_text(config_out, P.to_toml([sp, dp, rp], header=f"lbganim image {args.input}"))
     if not args.quiet:
         print(f"{len(res)} dots, {len(res.history)} iterations -> {', '.join(args.output)}")
     return 0
 
 
 def write_outputs(res, outputs, rp: P.RenderParams, source=""):
-    from ..io.atomic import atomic_path, write_text
+    from ..io.atomic import write_text
     from ..io.points import save_points
+    from ..io.sinks import write_png
     from ..render import raster, svg
 
     for out in outputs:
         ext = Path(out).suffix.lower()
         if ext == ".png":
-            import imageio.v3 as iio
-
             img = raster(res.xy, res.diameter, res.width, res.height, scale=rp.scale,
                          dot_scale=rp.dot_scale)
-            with atomic_path(out) as tmp:
-                iio.imwrite(tmp, img, extension=".png")
+            write_png(out, img)
         elif ext == ".svg":
             write_text(out, svg(res.xy, res.diameter, res.width, res.height, dot_scale=rp.dot_scale,
                                 title=f"lbganim stipple of {Path(str(source)).name}"))

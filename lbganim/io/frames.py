@@ -46,7 +46,7 @@ import numpy as np
 from lbganim import image as _image
 from lbganim.errors import LbganimError
 from lbganim.image import to_rgb_u8
-from lbganim.memory import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL
+from lbganim.limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL
 
 _FRAME_WORK = STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL
 

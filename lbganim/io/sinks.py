@@ -42,6 +42,7 @@ __all__ = [
     "SUPPORTED_SINKS",
     "VideoSink",
     "open_sink",
+    "write_png",
 ]
 
 VIDEO_SINK_EXTENSIONS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
@@ -421,6 +422,19 @@ class GifSink(FrameSink):
 # PNG sequence
 # --------------------------------------------------------------------------------------------------
 
+def write_png(path, frame: np.ndarray, compression: int = 1) -> None:
+    """Write one ``(H, W)`` grey or ``(H, W, 3)`` RGB ``uint8`` picture as PNG, atomically.
+
+    The one PNG writer: stills, PNG sequences and the sequence sink all use it.
+    """
+    if frame.ndim == 3:
+        frame = cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(frame), [cv2.IMWRITE_PNG_COMPRESSION, int(compression)])
+    if not ok:  # pragma: no cover - OpenCV does not fail on uint8 input
+        raise LbganimError(f"{path}: PNG encoding failed")
+    write_bytes(path, buf.tobytes())
+
+
 class PngSequenceSink(FrameSink):
     """One PNG per frame, each written atomically (a finished frame survives an interruption).
 
@@ -462,7 +476,7 @@ class PngSequenceSink(FrameSink):
         self.pattern = pattern
         self.start_index = int(start_index)
         self.next_index = int(start_index)
-        self._params = [cv2.IMWRITE_PNG_COMPRESSION, int(compression)]
+        self._compression = int(compression)
         self.directory.mkdir(parents=True, exist_ok=True)
 
     def path_for(self, index: int) -> Path:
@@ -472,12 +486,7 @@ class PngSequenceSink(FrameSink):
     def write(self, frame: np.ndarray) -> None:
         """Write the next frame as ``path_for(next_index)``: ``(H, W)`` or ``(H, W, 3)`` ``uint8``."""
         frame = self._check_frame(frame)
-        if frame.ndim == 3:
-            frame = cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
-        ok, buf = cv2.imencode(".png", frame, self._params)
-        if not ok:  # pragma: no cover - OpenCV does not fail on uint8 input
-            raise LbganimError(f"{self.path_for(self.next_index)}: PNG encoding failed")
-        write_bytes(self.path_for(self.next_index), buf.tobytes())
+        write_png(self.path_for(self.next_index), frame, self._compression)
         self.next_index += 1
         self.frames_written += 1
 

@@ -90,3 +90,46 @@ def check_memory(need_bytes: float, what: str) -> None:
     if need_bytes > have:
         raise LbganimError(f"{what} needs about {_gib(need_bytes)} of memory but only {_gib(have)} "
                            f"is available: use a smaller input (or --resize for videos)")
+
+
+#: More dots than this in one picture is refused (the stippler is linear in the dots, but a
+#: run of millions of dots takes hours and its outputs are unusable).
+MAX_DOTS = 2_000_000
+#: ... and more than this many dots per pixel: dots far below a pixel draw nothing.
+MAX_DOTS_PER_PIXEL = 2.0
+
+
+def dot_limit(width: int, height: int) -> int:
+    """The most dots a ``width`` x ``height`` picture may get."""
+    return int(min(MAX_DOTS, MAX_DOTS_PER_PIXEL * width * height))
+
+
+def smallest_dot(sp) -> float:
+    """The smallest dot diameter the size model of ``sp`` (StippleParams) can choose."""
+    return sp.size if sp.size_model == "constant" else sp.size_min
+
+
+def check_dots(sp, width: int, height: int, mass: float | None = None, what: str = "the picture"):
+    """Refuse parameters that would make more dots than :func:`dot_limit`, before any work.
+
+    ``mass`` is the density's total ink (input pixel² units); None takes the worst case of
+    an animation, every pixel black (mass = width * height). Counts: ``points``,
+    ``initial_points`` and mass / (the ink of the smallest dot).
+    """
+    import math
+
+    limit = dot_limit(width, height)
+    where = f"{what} ({width}x{height})"
+    for name, n in (("--points", sp.points), ("--initial-points", sp.initial_points)):
+        if n > limit:
+            raise LbganimError(f"{name} {n} is more dots than {where} can hold (at most {limit})")
+    if sp.points:
+        return  # the dot size is then found for the count
+    m = float(width * height) if mass is None else float(mass)
+    d = smallest_dot(sp)
+    expected = m / (math.pi * d * d / 4.0)
+    if expected > limit:
+        flag = "--size" if sp.size_model == "constant" else "--size-min"
+        need = math.sqrt(4.0 * m / (math.pi * limit))
+        raise LbganimError(f"{flag} {d:g} would give about {expected:,.0f} dots on {where}, more than "
+                           f"{limit:,}: use a larger size ({flag} >= {need:.3g})")
