@@ -68,6 +68,10 @@ MASS_TOL = 1e-9
 # ---------------------------------------------------------------------------------------
 # configuration
 # ---------------------------------------------------------------------------------------
+#: more tone-ramp runs than this would take days (about 0.6 s a run)
+MAX_RUNS = 10_000
+
+
 @dataclass(frozen=True)
 class AnalysisConfig:
     """Sizes and counts of every section; :meth:`quick_config` is the under-a-minute version."""
@@ -119,8 +123,8 @@ class AnalysisConfig:
 
     def with_runs(self, runs: int) -> "AnalysisConfig":
         """``runs`` ramp runs; the bias seeds and torus realisations are capped at it too."""
-        if runs < 1:
-            raise LbganimError(f"--runs must be >= 1 (got {runs})")
+        if not 1 <= runs <= MAX_RUNS:
+            raise LbganimError(f"--runs must be in 1..{MAX_RUNS} (got {runs}; 100 runs take about a minute)")
         return dataclasses.replace(self, ramp_runs=runs, bias_runs=min(self.bias_runs, runs),
                                    torus_realisations=max(2, min(self.torus_realisations, runs)))
 

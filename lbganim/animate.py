@@ -106,6 +106,7 @@ class Animator:
         self.step_counter = 0
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
+        self._smap = None
 
     # -- state, for resuming -----------------------------------------------------
     def state(self) -> dict:
@@ -158,10 +159,20 @@ class Animator:
         return out
 
     def _new_stippler(self, rho, size_map):
+        if size_map is None and self.sp.size_model == "map":
+            size_map = self._size_map(rho.shape)
         st = Stippler(rho, self.sp, size_map=size_map)
         st.step_counter = self.step_counter
         st.size_scale = self.size_scale
         return st
+
+    def _size_map(self, shape):
+        """The size-map image of ``stipple.size_map`` at the frames' size (read once)."""
+        if self._smap is None or self._smap.shape != tuple(shape):
+            from .density import load_map
+
+            self._smap = load_map(self.sp.size_map, shape)
+        return self._smap
 
     def _converge(self, rho, size_map, t, next_id=0):
         t0 = time.perf_counter()

@@ -89,7 +89,7 @@ def check_memory(need_bytes: float, what: str) -> None:
     have = available_bytes()
     if need_bytes > have:
         raise LbganimError(f"{what} needs about {_gib(need_bytes)} of memory but only {_gib(have)} "
-                           f"is available: use a smaller input (or --resize for videos)")
+                           f"is available: use a smaller input")
 
 
 #: More dots than this in one picture is refused (the stippler is linear in the dots, but a

@@ -116,8 +116,17 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             raise LbganimError("--resume needs --points-dir (the finished frames live there)")
         done = finished_frames(pdir)
         saved = pdir / "config.toml"
+        if config_text is not None and done and not saved.exists():
+            raise LbganimError(f"cannot resume: {pdir} holds no config.toml, so its frames may "
+                               "come from other parameters (start again without --resume)")
         if config_text is not None and saved.exists() and saved.read_text() != config_text:
             raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
+        from .io.atomic import remove_leftovers
+
+        # what a killed run (SIGKILL, power loss) left half-written
+        remove_leftovers([pdir / "x.npz", pdir / "config.toml"]
+                         + [o.path if o.kind == "video" else o.frame_path(0) for o in outputs]
+                         + [Path(o.path).with_suffix(".toml") for o in outputs if o.kind == "video"])
     if pdir is not None:
         pdir.mkdir(parents=True, exist_ok=True)
         if not resume:

@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import write_mp4 as _write_mp4
+from conftest import write_png
 from lbganim.errors import LbganimError
 from lbganim.io.frames import open_source, to_rgb_u8
 from lbganim.io.sinks import BackgroundSink, FrameSink, GifSink, PngSequenceSink, VideoSink, open_sink
@@ -39,25 +41,8 @@ def level(frame):
     return int(round((frame[2:-2, 2: w // 2 - 2].astype(float).mean() - 10) / 20))
 
 
-def write_png(path, rgb_or_any):
-    a = rgb_or_any
-    if a.ndim == 3 and a.shape[2] == 3:
-        a = cv2.cvtColor(a, cv2.COLOR_RGB2BGR)
-    elif a.ndim == 3 and a.shape[2] == 4:
-        a = cv2.cvtColor(a, cv2.COLOR_RGBA2BGRA)
-    assert cv2.imwrite(str(path), a)
-
-
 def write_mp4(path, frames, fps=FPS, faststart=False):
-    """Write with imageio-ffmpeg directly (independent of our sink)."""
-    h, w = frames[0].shape[:2]
-    out = ["-crf", "12", "-preset", "ultrafast"] + (["-movflags", "+faststart"] if faststart else [])
-    gen = imageio_ffmpeg.write_frames(str(path), (w, h), fps=fps, codec="libx264", quality=None,
-                                      macro_block_size=1, output_params=out, ffmpeg_log_level="error")
-    gen.send(None)
-    for f in frames:
-        gen.send(np.ascontiguousarray(f))
-    gen.close()
+    _write_mp4(path, frames, fps=fps, faststart=faststart, crf=12)
 
 
 @pytest.fixture(scope="module")

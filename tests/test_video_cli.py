@@ -18,6 +18,8 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from conftest import write_mp4 as _write_mp4
+from conftest import write_png
 from lbganim.cli import main
 
 W, H, N, FPS = 96, 64, 6, 12
@@ -49,18 +51,7 @@ def moving_frames(n=N, w=W, h=H, shift=SHIFT):
 
 
 def write_mp4(path, frames, fps=FPS, faststart=False):
-    h, w = frames[0].shape[:2]
-    out = ["-crf", "10", "-preset", "ultrafast"] + (["-movflags", "+faststart"] if faststart else [])
-    gen = imageio_ffmpeg.write_frames(str(path), (w, h), fps=fps, codec="libx264", quality=None,
-                                      macro_block_size=1, output_params=out, ffmpeg_log_level="error")
-    gen.send(None)
-    for f in frames:
-        gen.send(np.ascontiguousarray(f))
-    gen.close()
-
-
-def write_png(path, img):
-    assert cv2.imwrite(str(path), img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    _write_mp4(path, frames, fps=fps, faststart=faststart, crf=10)
 
 
 def read_video(path):

@@ -141,3 +141,37 @@ def sidecar(path) -> Path:
     """NAME.config.toml beside an output: where the parameters used are saved."""
     p = Path(path)
     return p.with_name(p.stem + ".config.toml")
+
+
+def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, what):
+    """Before any work on an animation: every file it would write (videos and their
+    sidecars, each frame of a sequence, the points files and their config) must not be an
+    input; the memory of a frame and the dot count must fit.
+
+    ``n_frames`` is how many frames will be written (None: unknown, checked up to 100000).
+    """
+    from ..limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL, check_dots, check_memory
+    from ..pipeline import POINTS_NAME
+
+    n = 100_000 if n_frames is None else int(n_frames) + 16  # a video's count is an estimate
+    inputs = [i for i in inputs if i]
+    folders = {os.path.dirname(_real(i)) for i in inputs}
+    targets = []
+    for o in outputs:
+        if o.kind == "video":
+            check_writable(o.path)
+            check_writable(sidecar(o.path))
+            targets += [o.path, sidecar(o.path)]
+        elif os.path.dirname(_real(o.frame_path(0))) in folders:  # only there can a frame hit
+            targets += [o.frame_path(k) for k in range(n)]
+    if points_dir:
+        pdir = Path(points_dir)
+        targets.append(pdir / "config.toml")
+        if _real(pdir) in folders:
+            targets += [pdir / POINTS_NAME.format(k) for k in range(n)]
+    refuse_overwrite(targets, inputs)
+    w, h = size
+    raster = 5 * rp.scale ** 2 * 5 if outputs else 0  # the frame and up to 4 queued copies
+    check_memory(w * h * (STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL + raster),
+                 f"a {w}x{h} frame of {what}")
+    check_dots(sp, w, h, None, what=f"a frame of {what}")

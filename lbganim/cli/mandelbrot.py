@@ -49,6 +49,8 @@ def run(args) -> int:
     mp, ap, sp, rp = C.resolve(args, P.MandelbrotParams, P.AnimateParams, P.StippleParams, P.RenderParams)
     sp = _zoom_size_default(args, sp)
     w, h = mp.size()
+    C.check_animation_run(outputs, args.points_dir, mp.frames, [sp.size_map, args.config], sp, rp,
+                          (w, h), "the zoom")
     flow = ZoomFlow((w / 2, h / 2), mp.zoom, w, h)
     config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
     warmup()

@@ -34,6 +34,12 @@ def add_parser(sub):
 def run(args) -> int:
     from ..io.atomic import write_text
 
+    if args.json:
+        C.check_writable(args.json)
+        pdir = Path(args.points_dir)
+        inputs = [*pdir.glob("*.npz"), pdir / "config.toml", *_source_files(args.source)]
+        C.refuse_overwrite([args.json], inputs)
+
     rows, summary = measure(args)
     print("pair  " + "  ".join(f"{c:>12}" for c in COLUMNS))
     if not args.quiet:
@@ -65,6 +71,16 @@ def measure(args):
         raise LbganimError(f"{pdir} holds {len(files)} points file(s); coherence needs two or more")
     frames = [load_points(f) for f in files]
     w, h = frames[0]["width"], frames[0]["height"]
+    for f, fr in zip(files, frames):
+        if (fr["width"], fr["height"]) != (w, h):
+            raise LbganimError(f"{f.name} is {fr['width']}x{fr['height']} but {files[0].name} is {w}x{h}: "
+                               "the points come from different renders")
+    numbers = [int(f.stem.split("_", 1)[1]) if f.stem.split("_", 1)[1].isdigit() else None for f in files]
+    first = numbers[0] if numbers[0] is not None else 0
+    gap = next((k for k, n in enumerate(numbers) if n != first + k), None)
+    if gap is not None:
+        raise LbganimError(f"{pdir} has no frame {first + gap} ({files[gap - 1].name} is followed by "
+                           f"{files[gap].name}): pairs across a gap would be measured as one step")
     if args.zoom is None and args.source is None:
         raise LbganimError("give --source (to re-estimate the flow) or --zoom (analytic flow)")
     rows = []
@@ -98,3 +114,17 @@ def measure(args):
         print(f"lbganim metrics: warning: the source has frames for {len(rows)} of "
               f"{len(frames) - 1} pairs", file=sys.stderr)
     return rows, M.summarize(rows)
+
+
+def _source_files(source):
+    """The files a --source spec names (a file, a directory's files, a glob's matches)."""
+    import glob
+
+    if not source:
+        return []
+    p = Path(source)
+    if p.is_dir():
+        return [q for q in p.iterdir() if q.is_file()]
+    if p.exists():
+        return [p]
+    return [Path(m) for m in glob.glob(source, recursive=True)]

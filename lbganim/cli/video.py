@@ -77,6 +77,13 @@ def run(args) -> int:
     ap, sp, dp, rp = C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
     source = open_source(args.input, start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
+    try:
+        files = getattr(source, "files", None) or [args.input]
+        C.check_animation_run(outputs, args.points_dir, source.n_frames,
+                              [*files, sp.size_map, args.config], sp, rp, source.size, args.input)
+    except BaseException:
+        source.close()
+        raise
     flow = make_flow(ap.flow, scale=ap.flow_scale)
     fps = args.fps or source.fps
     source_line = (f"lbganim video {args.input} start={args.start} frames={args.frames} "

@@ -30,6 +30,23 @@ def atomic_path(path, suffix=None):
         raise
 
 
+def remove_leftovers(paths) -> int:
+    """Delete the temporary files :func:`atomic_path` would use for targets like ``paths``
+    (same folder and extension) that a killed process left; returns how many."""
+    n = 0
+    seen = set()
+    for p in map(Path, paths):
+        key = (p.parent, p.suffix)
+        if key in seen or not p.parent.is_dir():
+            continue
+        seen.add(key)
+        for tmp in p.parent.glob(f".*.part{p.suffix}"):
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+                n += 1
+    return n
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
