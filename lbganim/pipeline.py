@@ -14,7 +14,6 @@ from the last one with the saved state, giving the same result as an uninterrupt
 """
 from __future__ import annotations
 
-import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -29,7 +28,6 @@ from .render import raster, svg
 
 VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
 POINTS_NAME = "frame_{:06d}.npz"
-_PATTERN = re.compile(r"%0?(\d*)d|\{frame(:[^}]*)?\}")
 
 
 @dataclass
@@ -38,25 +36,23 @@ class Output:
     path: str
 
     def frame_path(self, index: int) -> Path:
-        if self.path.endswith("/"):
-            return Path(self.path) / f"frame_{index:06d}.png"
-        m = _PATTERN.search(self.path)
-        if m.group(0).startswith("%"):
-            name = self.path[: m.start()] + (f"%{m.group(0)[1:]}" % index) + self.path[m.end():]
-        else:
-            name = self.path[: m.start()] + (("{" + (m.group(2) or "") + "}").format(index)) + self.path[m.end():]
-        return Path(name)
+        from .io.patterns import FramePattern  # the one output-pattern parser
+
+        return FramePattern.parse(self.path).path(index)
 
 
 def parse_outputs(paths) -> list[Output]:
     """Classify -o arguments; an unknown kind is an error before any work is done."""
+    from .io.patterns import FramePattern, has_field
+
     out = []
     for p in paths:
         p = str(p)
         ext = Path(p).suffix.lower()
         if p.endswith("/"):
             out.append(Output("png", p))
-        elif _PATTERN.search(Path(p).name) and ext in (".png", ".svg"):
+        elif has_field(p) and ext in (".png", ".svg"):
+            FramePattern.parse(p)  # one field, none in the folder: checked before any work
             out.append(Output(ext[1:], p))
         elif ext in VIDEO_EXT:
             out.append(Output("video", p))

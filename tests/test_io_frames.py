@@ -10,7 +10,6 @@ import os
 import subprocess
 import threading
 
-import cv2
 import imageio_ffmpeg
 import numpy as np
 import pytest
@@ -527,3 +526,24 @@ def test_background_sink_with_mp4(tmp_path):
             sink.write(pattern(0))
             raise RuntimeError("stop")
     assert sorted(os.listdir(tmp_path)) == ["bg.mp4"]
+
+
+def test_one_pattern_parser_for_the_cli_and_the_sink(tmp_path):
+    """The video command's sequence outputs and open_sink name frames alike."""
+    from lbganim.io.patterns import FramePattern
+    from lbganim.pipeline import parse_outputs
+
+    for pattern, name7 in (("a/f_%06d.png", "f_000007.png"), ("a/{frame:04d}.png", "0007.png"),
+                           ("a/100%%_%d.png", "100%_7.png"), ("a/x{y}_%03d.png", "x{y}_007.png"),
+                           ("a/", "frame_000007.png")):
+        text = str(tmp_path / pattern) + ("/" if pattern.endswith("/") else "")
+        (out,) = parse_outputs([text])
+        assert out.frame_path(7) == tmp_path / "a" / name7
+        sink = open_sink(text, fps=10)
+        assert sink.path_for(7) == tmp_path / "a" / name7
+        assert FramePattern.parse(text).path(7) == tmp_path / "a" / name7
+    for bad in ("%d/x_%d.png", "x_%d_%d.png", "x_{frame:q}.png"):
+        with pytest.raises(LbganimError):
+            parse_outputs([str(tmp_path / bad)])
+        with pytest.raises(LbganimError):
+            open_sink(str(tmp_path / bad), fps=10)

@@ -36,7 +36,6 @@ import os
 import re
 import subprocess
 import threading
-from functools import lru_cache
 from pathlib import Path
 from typing import Iterator
 
@@ -45,6 +44,7 @@ import numpy as np
 
 from lbganim import image as _image
 from lbganim.errors import LbganimError
+from lbganim.io.ffmpeg import check_fps, ffmpeg_exe, ffmpeg_is_modern, file_arg
 from lbganim.image import to_rgb_u8
 from lbganim.limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL
 
@@ -155,14 +155,6 @@ def _target_size(source_size, resize):
         return value
     w, h = source_size
     return (max(1, int(math.floor(w * value + 0.5))), max(1, int(math.floor(h * value + 0.5))))
-
-
-def _check_fps(fps, where):
-    if fps is None:
-        return None
-    if isinstance(fps, bool) or not isinstance(fps, numbers.Real) or not math.isfinite(fps) or fps <= 0:
-        raise LbganimError(f"{where}: fps must be a positive number, got {fps!r}")
-    return float(fps)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -437,30 +429,6 @@ def _ffmpeg_reason(lines) -> str:
     return (lines[-1] if lines else "ffmpeg failed")[:200]
 
 
-@lru_cache(maxsize=1)
-def _ffmpeg_exe() -> str:
-    import imageio_ffmpeg
-
-    return imageio_ffmpeg.get_ffmpeg_exe()
-
-
-@lru_cache(maxsize=1)
-def _ffmpeg_is_modern() -> bool:
-    """ffmpeg >= 5.1: ``-fps_mode`` and ``-loglevel level+info`` exist."""
-    import imageio_ffmpeg
-
-    try:
-        m = re.search(r"(\d+)\.(\d+)", imageio_ffmpeg.get_ffmpeg_version())
-    except Exception:  # noqa: BLE001
-        m = None
-    return not (m and (int(m.group(1)), int(m.group(2))) < (5, 1))
-
-
-def _ffmpeg_path(path) -> str:
-    """A file name ffmpeg cannot mistake for an option (``-x.mp4``) or a protocol (``a:b.mp4``)."""
-    return "file:" + os.fspath(path)
-
-
 def _split_top_level(text: str):
     """Split an ffmpeg stream description on commas that are not inside parentheses."""
     return [part.strip() for part in re.split(r",\s*(?![^()]*\))", text)]
@@ -518,9 +486,9 @@ class _FfmpegReader:
     _KEEP = 200
 
     def __init__(self, path: str, start: int, limit):
-        modern = _ffmpeg_is_modern()
-        cmd = [_ffmpeg_exe(), "-hide_banner", "-nostdin", "-nostats",
-               "-loglevel", "level+info" if modern else "info", "-i", _ffmpeg_path(path),
+        modern = ffmpeg_is_modern()
+        cmd = [ffmpeg_exe(), "-hide_banner", "-nostdin", "-nostats",
+               "-loglevel", "level+info" if modern else "info", "-i", file_arg(path),
                "-map", "0:v:0",
                *(("-fps_mode", "passthrough") if modern else ("-vsync", "0")), "-an", "-sn", "-dn"]
         if start > 0:
@@ -798,7 +766,8 @@ def open_source(spec, *, start: int = 0, frames: int | None = None, resize=None,
         text = os.fsdecode(text)
     start, frames = _check_start_frames(start, frames, text)
     resize = _check_resize(resize, text)
-    fps = _check_fps(fps, text)
+    fps = check_fps(fps, text, optional=True)
+    fps = None if fps is None else float(fps)
     p = Path(text)
 
     if p.is_dir():

@@ -21,7 +21,6 @@ import math
 import numbers
 import os
 import queue
-import re
 import subprocess
 import tempfile
 import threading
@@ -33,6 +32,8 @@ import numpy as np
 
 from lbganim.errors import LbganimError
 from lbganim.io.atomic import atomic_path, write_bytes
+from lbganim.io.patterns import FramePattern, any_field
+from lbganim.io.ffmpeg import check_fps, check_size, ffmpeg_exe, file_arg
 
 __all__ = [
     "BackgroundSink",
@@ -48,7 +49,6 @@ __all__ = [
 VIDEO_SINK_EXTENSIONS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
 SUPPORTED_SINKS = (".mp4 .m4v .mov .mkv (H.264), .gif (animated GIF), "
                    "a directory or a pattern with %06d or {frame} (PNG sequence)")
-_PRINTF = re.compile(r"%(0?\d*)d")
 
 
 class _Discard(Exception):
@@ -78,22 +78,6 @@ class _AtomicFile:
                 pass
 
 
-def _check_fps(fps, where):
-    if isinstance(fps, bool) or not isinstance(fps, (numbers.Real, Fraction)) \
-            or not math.isfinite(float(fps)) or float(fps) <= 0:
-        raise LbganimError(f"{where}: fps must be a positive number, got {fps!r}")
-    return fps
-
-
-def _check_size(size, where):
-    if size is None:
-        return None
-    if (isinstance(size, (tuple, list)) and len(size) == 2
-            and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1 for v in size)):
-        return int(size[0]), int(size[1])
-    raise LbganimError(f"{where}: size must be a (width, height) pair of positive integers, got {size!r}")
-
-
 class FrameSink:
     """Protocol of every raster sink: ``write(frame)``, ``close()``, context manager.
 
@@ -117,7 +101,7 @@ class FrameSink:
 
     def __init__(self, path, size=None):
         self.path = os.fspath(path)
-        self.size = _check_size(size, self.path)
+        self.size = check_size(size, self.path)
         self.frames_written = 0
         self.closed = False
 
@@ -209,7 +193,7 @@ class VideoSink(FrameSink):
         self._format = VIDEO_SINK_EXTENSIONS.get(p.suffix.lower())
         if self._format is None:
             raise LbganimError(f"{self.path}: not a video extension (use {' '.join(VIDEO_SINK_EXTENSIONS)})")
-        self.fps = _check_fps(fps, self.path)
+        self.fps = check_fps(fps, self.path)
         if isinstance(crf, bool) or not isinstance(crf, numbers.Real) or not 0 <= crf <= 51:
             raise LbganimError(f"{self.path}: crf must be a number in 0..51, got {crf!r}")
         for name, value in (("preset", preset), ("codec", codec)):
@@ -235,7 +219,7 @@ class VideoSink(FrameSink):
         filters.append("scale=in_range=pc:out_range=tv" if self._gray
                        else "scale=out_color_matrix=bt709:out_range=tv")
         filters.append("setparams=range=tv:color_primaries=bt709:color_trc=bt709:colorspace=bt709")
-        cmd = [_ffmpeg_exe(), "-hide_banner", "-nostats", "-loglevel", "error", "-y",
+        cmd = [ffmpeg_exe(), "-hide_banner", "-nostats", "-loglevel", "error", "-y",
                "-f", "rawvideo", "-pix_fmt", "gray" if self._gray else "rgb24", "-s", f"{w}x{h}",
                "-r", str(rate), "-i", "pipe:0", "-an", "-vf", ",".join(filters),
                "-c:v", self.codec]
@@ -247,7 +231,7 @@ class VideoSink(FrameSink):
                 "-color_trc", "bt709", "-color_range", "tv"]
         if self._format in ("mp4", "mov"):
             cmd += ["-movflags", "+faststart"]
-        cmd += self._extra + ["-f", self._format, "file:" + str(tmp)]  # file: never an option/protocol
+        cmd += self._extra + ["-f", self._format, file_arg(tmp)]  # never an option/protocol
         return cmd
 
     def _start(self, frame: np.ndarray):
@@ -339,12 +323,6 @@ class VideoSink(FrameSink):
             pass
 
 
-def _ffmpeg_exe() -> str:
-    import imageio_ffmpeg
-
-    return imageio_ffmpeg.get_ffmpeg_exe()
-
-
 # --------------------------------------------------------------------------------------------------
 # animated GIF through Pillow
 # --------------------------------------------------------------------------------------------------
@@ -373,7 +351,7 @@ class GifSink(FrameSink):
 
     def __init__(self, path, *, fps, size=None, loop=0):
         super().__init__(path, size)
-        self.fps = float(_check_fps(fps, self.path))
+        self.fps = float(check_fps(fps, self.path))
         if isinstance(loop, bool) or not isinstance(loop, numbers.Integral) or not 0 <= loop <= 65535:
             raise LbganimError(f"{self.path}: loop must be an integer in 0..65535, got {loop!r}")
         self.loop = int(loop)
@@ -650,20 +628,11 @@ def open_sink(path, *, fps, size=None, **opts) -> FrameSink:
     text = os.fspath(path)
     if not isinstance(text, str):
         text = os.fsdecode(text)
-    _check_fps(fps, text)
-    head, name = os.path.split(text)
-    if _PRINTF.search(text) or "{frame" in text:
-        if _PRINTF.search(head) or "{frame" in head:
-            raise LbganimError(f"{text}: the frame number pattern must be in the file name, not the folder")
-        if _PRINTF.search(name):
-            if len(_PRINTF.findall(name)) != 1:
-                raise LbganimError(f"{text}: the file name must hold exactly one %d field")
-            escaped = name.replace("{", "{{").replace("}", "}}")
-            pattern = _PRINTF.sub(lambda m: "{:" + m.group(1) + "d}", escaped)
-        else:
-            pattern = name
+    check_fps(fps, text)
+    if any_field(text):
+        pattern = FramePattern.parse(text)  # the one output-pattern parser
         _check_opts("png", text, opts)
-        return PngSequenceSink(head or ".", pattern, size=size, **opts)
+        return PngSequenceSink(pattern.folder, pattern.name_format, size=size, **opts)
     p = Path(text)
     if p.is_dir() or text.endswith(("/", os.sep)) or p.suffix == "":
         _check_opts("png", text, opts)

@@ -1,0 +1,75 @@
+"""The one parser of frame-numbered output names (PNG / SVG sequences).
+
+A pattern holds exactly one frame field in its file name: printf style (``%d``, ``%06d``;
+``%%`` is a literal ``%``) or ``{frame}`` / ``{frame:06d}``. A path ending in ``/`` is a
+directory of ``frame_000000.png``, ... The folder part may hold no field.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from lbganim.errors import LbganimError
+
+_FIELD = re.compile(r"%%|%(0?\d*)d|\{frame(?::([^}]*))?\}")
+DIRECTORY_NAME = "frame_{0:06d}"
+
+
+def _fields(text: str):
+    return [m for m in _FIELD.finditer(text) if m.group(0) != "%%"]
+
+
+def has_field(text: str) -> bool:
+    """Whether the file name of ``text`` holds a frame field."""
+    return bool(_fields(os.path.basename(text)))
+
+
+def any_field(text: str) -> bool:
+    """Whether ``text`` holds a frame field anywhere (name or folder)."""
+    return bool(_fields(os.fspath(text)))
+
+
+@dataclass(frozen=True)
+class FramePattern:
+    """``folder / name_format.format(i)`` is frame ``i``'s file."""
+
+    folder: Path
+    name_format: str  # str.format with one positional field, e.g. "f_{0:06d}.png"
+
+    @classmethod
+    def parse(cls, text, default_ext: str = ".png") -> "FramePattern":
+        text = os.fspath(text)
+        if text.endswith(("/", os.sep)):
+            return cls(Path(text), DIRECTORY_NAME + default_ext)
+        head, name = os.path.split(text)
+        if _fields(head):
+            raise LbganimError(f"{text}: the frame number pattern must be in the file name, not the folder")
+        found = _fields(name)
+        if len(found) != 1:
+            raise LbganimError(f"{text}: the file name must hold exactly one frame number field "
+                               f"(%06d or {{frame:06d}}), found {len(found)}")
+        out, pos = [], 0
+        for m in _FIELD.finditer(name):
+            out.append(name[pos:m.start()].replace("{", "{{").replace("}", "}}"))
+            if m.group(0) == "%%":
+                out.append("%")
+            elif m.group(0).startswith("%"):
+                out.append("{0:" + m.group(1) + "d}")
+            else:
+                spec = m.group(2) or ""
+                try:
+                    format(0, spec)
+                except ValueError:
+                    raise LbganimError(f"{text}: bad frame number format {{frame:{spec}}}") from None
+                out.append("{0:" + spec + "}")
+            pos = m.end()
+        out.append(name[pos:].replace("{", "{{").replace("}", "}}"))
+        return cls(Path(head or "."), "".join(out))
+
+    def name(self, index: int) -> str:
+        return self.name_format.format(index)
+
+    def path(self, index: int) -> Path:
+        return self.folder / self.name(index)
