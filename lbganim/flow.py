@@ -271,9 +271,9 @@ class OpenCVFlow(FlowProvider):
     def _compute(self, prev, next):
         """Flow on already validated, possibly downscaled, uint8 frames."""
 
-    def __call__(self, prev, next, frame_index=0):
-        prev, next = _check_frames(prev, next, self.name)
-        h, w = prev.shape
+    def check_size(self, w: int, h: int) -> tuple[int, int]:
+        """The (W, H) the flow is computed at for w x h frames; an error if too small
+        (callers check before any work)."""
         sw, sh = w, h
         if self.scale < 1.0:
             sw = max(1, int(round(w * self.scale)))
@@ -283,6 +283,12 @@ class OpenCVFlow(FlowProvider):
                 f"{self.name}: frames must be at least {self.min_side} px on each side after "
                 f"flow_scale {self.scale:g}, got {sw}x{sh}"
             )
+        return sw, sh
+
+    def __call__(self, prev, next, frame_index=0):
+        prev, next = _check_frames(prev, next, self.name)
+        h, w = prev.shape
+        sw, sh = self.check_size(w, h)
         if (sw, sh) != (w, h):
             # INTER_AREA: proper low-pass for downscaling, so the small frames
             # do not alias (aliasing makes flow estimation fail on fine texture).

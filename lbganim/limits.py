@@ -127,8 +127,8 @@ def check_dots(sp, width: int, height: int, mass: float | None = None, what: str
         return  # the dot size is then found for the count
     m = float(width * height) if mass is None else float(mass)
     d = smallest_dot(sp)
-    expected = m / (math.pi * d * d / 4.0)
-    if expected > limit:
+    if m > limit * (math.pi / 4.0) * d * d:  # (m / ink > limit, without dividing by a tiny ink)
+        expected = m / (math.pi / 4.0) / d / d
         flag = "--size" if sp.size_model == "constant" else "--size-min"
         need = math.sqrt(4.0 * m / (math.pi * limit))
         raise LbganimError(f"{flag} {d:g} would give about {expected:,.0f} dots on {where}, more than "

@@ -245,7 +245,7 @@ class MandelbrotParams(ParamGroup):
     resolution: str = option("640x360", help="picture size WIDTHxHEIGHT in pixels")
     supersample: int = option(2, lo=1, hi=4, help="fractal samples per pixel side (anti-aliasing)")
     escape_base: int = option(256, lo=16, hi=1_000_000, help="escape iterations per decade of zoom")
-    fps: float = option(25.0, gt=0.0, hi=240.0, help="frame rate of the outputs")
+    fps: float = option(25.0, lo=0.01, hi=240.0, help="frame rate of the outputs")
     period: float = option(0.2, gt=0.0, hi=10.0,
                            help="contour bands: one per factor exp(period) of the escape time")
     paper: float = option(0.02, lo=0.0, hi=1.0, help="darkness of the light background between bands")

@@ -352,3 +352,23 @@ def test_a_directory_is_not_a_file(capsys, png, tmp_path, clip):
     rc, err = run(capsys, "video", clip, "-o", v, *FAST)
     assert rc == 2
     one_line(err, "directory")
+
+
+# ---------------------------------------------------------------------------------------
+# numeric options over their whole range, tiny positive values included
+# ---------------------------------------------------------------------------------------
+def test_tiny_dot_size_is_refused_not_divided_by(capsys, png, tmp_path):
+    rc, err = run(capsys, "image", png, "-o", tmp_path / "o.png", "--size", "1e-300", "-q")
+    assert rc == 2
+    one_line(err, "--size 1e-300", "larger size")
+
+
+@pytest.mark.parametrize("args,needle", [(["--fps", "1e-9"], "fps"), (["--resize", "0.05"], "12 px"),
+                                         (["--flow-scale", "1e-9"], "12 px"),
+                                         (["--frames", "99999999999999999999"], "--frames")])
+def test_tiny_and_huge_video_options_refused_before_work(capsys, clip, tmp_path, args, needle):
+    rc, err = run(capsys, "video", clip, "-o", tmp_path / "o.mp4", "--points-dir", tmp_path / "p",
+                  *FAST, *args)
+    assert rc == 2
+    one_line(err, needle)
+    assert not (tmp_path / "p").exists()  # nothing was stippled

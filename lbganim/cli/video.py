@@ -58,8 +58,13 @@ def parse_resize(text):
         raise LbganimError(f"--resize must be a factor in (0, 4] or WIDTHxHEIGHT (got {text!r})") from None
 
 
+#: frame counts beyond this are typos (ffmpeg takes 32-bit counts; 10 years at 60 fps fit)
+MAX_FRAMES = 2**31 - 1
+
+
 def run(args) -> int:
     from ..animate import Animator
+    from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source
     from ..pipeline import parse_outputs, print_summary, render_animation
@@ -68,12 +73,12 @@ def run(args) -> int:
     outputs = parse_outputs(args.output)
     if not outputs and not args.points_dir:
         raise LbganimError("nothing to write: give -o OUT and/or --points-dir DIR")
-    if args.frames is not None and args.frames <= 0:
-        raise LbganimError(f"--frames must be positive (got {args.frames})")
-    if args.start < 0:
-        raise LbganimError(f"--start must be >= 0 (got {args.start})")
-    if args.fps is not None and not 0 < args.fps <= 1000:
-        raise LbganimError(f"--fps must be in (0, 1000] (got {args.fps})")
+    if args.frames is not None and not 0 < args.frames <= MAX_FRAMES:
+        raise LbganimError(f"--frames must be in 1..{MAX_FRAMES} (got {args.frames})")
+    if not 0 <= args.start <= MAX_FRAMES:
+        raise LbganimError(f"--start must be in 0..{MAX_FRAMES} (got {args.start})")
+    if args.fps is not None:
+        check_fps(args.fps, "--fps")
     ap, sp, dp, rp = C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
     source = open_source(args.input, start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
@@ -85,6 +90,11 @@ def run(args) -> int:
         source.close()
         raise
     flow = make_flow(ap.flow, scale=ap.flow_scale)
+    try:
+        flow.check_size(*source.size)  # before frame 0 is stippled, not after
+    except BaseException:
+        source.close()
+        raise
     fps = args.fps or source.fps
     source_line = (f"lbganim video {args.input} start={args.start} frames={args.frames} "
                    f"resize={args.resize} fps={fps}")

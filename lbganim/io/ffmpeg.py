@@ -42,13 +42,19 @@ def file_arg(path) -> str:
     return "file:" + os.fspath(path)
 
 
+#: frame rates the encoders take (a GIF frame lasts at most 655.35 s; ffmpeg wants rates
+#: that are exact fractions with denominators it can store)
+FPS_RANGE = (0.01, 1000.0)
+
+
 def check_fps(fps, where, *, optional=False):
-    """A positive, finite frame rate (a number or a Fraction); None passes when ``optional``."""
+    """A frame rate in :data:`FPS_RANGE` (a number or a Fraction); None passes when ``optional``."""
     if fps is None and optional:
         return None
+    lo, hi = FPS_RANGE
     if isinstance(fps, bool) or not isinstance(fps, (numbers.Real, Fraction)) \
-            or not math.isfinite(float(fps)) or float(fps) <= 0:
-        raise LbganimError(f"{where}: fps must be a positive number, got {fps!r}")
+            or not math.isfinite(float(fps)) or not lo <= float(fps) <= hi:
+        raise LbganimError(f"{where}: fps must be a number in [{lo:g}, {hi:g}], got {fps!r}")
     return fps
 
 
