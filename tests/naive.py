@@ -1,4 +1,6 @@
 """Slow, obviously correct references for the kernels (brute force, numpy only)."""
+import math
+
 import numpy as np
 
 
@@ -49,3 +51,49 @@ def splat_reference(xy, radius, h, w):
         cov = np.clip(r + 0.5 - np.hypot(xx - x, yy - y), 0.0, 1.0)
         out *= 1.0 - cov
     return out
+
+
+def bilinear_sample(xy, flow):
+    """Slow, obvious bilinear sampling with edge replication by index clamping."""
+    h, w = flow.shape[:2]
+    out = np.empty((len(xy), 2))
+    for i, (x, y) in enumerate(xy):
+        u, v = x - 0.5, y - 0.5  # pixel centres sit at index + 0.5
+        c0, r0 = int(np.floor(u)), int(np.floor(v))
+        fu, fv = u - c0, v - r0
+
+        def at(r, c):
+            return flow[min(max(r, 0), h - 1), min(max(c, 0), w - 1)].astype(np.float64)
+
+        out[i] = ((1 - fv) * ((1 - fu) * at(r0, c0) + fu * at(r0, c0 + 1))
+                  + fv * ((1 - fu) * at(r0 + 1, c0) + fu * at(r0 + 1, c0 + 1)))
+    return out
+
+
+def smooth_count(c, max_iter, bailout2=256.0 ** 2):
+    """Slow pure-Python smooth count and |grad mu|, complex arithmetic, no shortcuts
+    except the same cardioid / period-2 bulb tests."""
+    x, y = c.real, c.imag
+    q = (x - 0.25) ** 2 + y * y
+    if q * (q + (x - 0.25)) <= 0.25 * y * y or (x + 1.0) ** 2 + y * y <= 0.0625:
+        return -1.0, 0.0
+    z = 0j
+    dz = 0j
+    for n in range(1, max_iter + 1):
+        dz = 2.0 * z * dz + 1.0
+        z = z * z + c
+        if abs(z) ** 2 > bailout2:
+            lnz = math.log(abs(z))
+            mu = n + 1.0 - math.log2(lnz)
+            return mu, abs(dz) / (abs(z) * lnz * math.log(2.0))
+    return -1.0, 0.0
+
+
+def nearest_neighbour_distances(xy, periodic):
+    """Distance of each point to its nearest other point, all pairs (unit torus if periodic)."""
+    d = np.abs(xy[:, None, :] - xy[None, :, :])
+    if periodic:
+        d = np.minimum(d, 1.0 - d)
+    d = np.sqrt((d * d).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    return d.min(axis=1)

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from naive import bilinear_sample
 from lbganim.errors import LbganimError
 from lbganim.flow import (
     FLOW_METHODS,
@@ -88,22 +89,6 @@ def _interior_points(n, seed=3, margin=MARGIN):
 # advect / sample_flow
 # --------------------------------------------------------------------------
 
-def _reference_sample(xy, flow):
-    """Slow, obvious bilinear sampling with edge replication by index clamping."""
-    h, w = flow.shape[:2]
-    out = np.empty((len(xy), 2))
-    for i, (x, y) in enumerate(xy):
-        u, v = x - 0.5, y - 0.5  # pixel centres sit at index + 0.5
-        c0, r0 = int(np.floor(u)), int(np.floor(v))
-        fu, fv = u - c0, v - r0
-
-        def at(r, c):
-            return flow[min(max(r, 0), h - 1), min(max(c, 0), w - 1)].astype(np.float64)
-
-        out[i] = ((1 - fv) * ((1 - fu) * at(r0, c0) + fu * at(r0, c0 + 1))
-                  + fv * ((1 - fu) * at(r0 + 1, c0) + fu * at(r0 + 1, c0 + 1)))
-    return out
-
 
 def test_constant_flow_translates_exactly():
     flow = np.empty((H, W, 2), np.float32)
@@ -152,7 +137,7 @@ def test_kernel_matches_reference_including_borders():
     edge = np.array([[0.0, 0.0], [0.5, 0.5], [w, h], [w - 0.5, h - 0.5], [w - 1e-9, 0.25],
                      [0.49, h - 0.01], [w / 2, 0.0], [w / 2, h], [13.5, 7.5], [1e6, -1e6]])
     xy = np.concatenate([xy, edge])
-    np.testing.assert_allclose(sample_flow(xy, flow), _reference_sample(xy, flow), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(sample_flow(xy, flow), bilinear_sample(xy, flow), rtol=0, atol=1e-5)
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 7), (6, 1), (2, 2)])
@@ -160,7 +145,7 @@ def test_kernel_degenerate_grids(shape):
     rng = np.random.default_rng(5)
     flow = rng.normal(0, 1, shape + (2,)).astype(np.float32)
     xy = np.stack([rng.uniform(-2, shape[1] + 2, 200), rng.uniform(-2, shape[0] + 2, 200)], axis=1)
-    np.testing.assert_allclose(sample_flow(xy, flow), _reference_sample(xy, flow), atol=1e-5)
+    np.testing.assert_allclose(sample_flow(xy, flow), bilinear_sample(xy, flow), atol=1e-5)
 
 
 def test_advect_empty_and_validation():

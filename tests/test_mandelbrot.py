@@ -6,30 +6,12 @@ import numba
 import numpy as np
 import pytest
 
+from naive import smooth_count
 from lbganim import mandelbrot as M
 from lbganim.errors import LbganimError
 from lbganim.kernels import mandelbrot as K
 
 BAILOUT2 = M.ESCAPE_RADIUS ** 2
-
-
-def reference_count(c, max_iter, bailout2=BAILOUT2):
-    """Slow pure-Python smooth count and |grad mu|, complex arithmetic, no shortcuts
-    except the same cardioid / period-2 bulb tests."""
-    x, y = c.real, c.imag
-    q = (x - 0.25) ** 2 + y * y
-    if q * (q + (x - 0.25)) <= 0.25 * y * y or (x + 1.0) ** 2 + y * y <= 0.0625:
-        return -1.0, 0.0
-    z = 0j
-    dz = 0j
-    for n in range(1, max_iter + 1):
-        dz = 2.0 * z * dz + 1.0
-        z = z * z + c
-        if abs(z) ** 2 > bailout2:
-            lnz = math.log(abs(z))
-            mu = n + 1.0 - math.log2(lnz)
-            return mu, abs(dz) / (abs(z) * lnz * math.log(2.0))
-    return -1.0, 0.0
 
 
 def point_view(c, size=1):
@@ -52,7 +34,7 @@ def point_view(c, size=1):
 def test_smooth_count_matches_python_reference(c, kind):
     max_iter = 2000
     mu, grad = M.smooth_counts(point_view(c), max_iter=max_iter)
-    ref_mu, ref_grad = reference_count(c, max_iter)
+    ref_mu, ref_grad = smooth_count(c, max_iter)
     if kind == "inside":
         assert mu[0, 0] == -1.0 and ref_mu == -1.0
         return

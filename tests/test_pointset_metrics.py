@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from naive import nearest_neighbour_distances
 from lbganim.errors import LbganimError
 from lbganim.metrics import pointset as ps
 
@@ -72,15 +73,6 @@ def dart_throwing(rng, n, delta, batch=2048):
             if m == n:
                 break
     return pts, r
-
-
-def brute_nn(xy, periodic):
-    d = np.abs(xy[:, None, :] - xy[None, :, :])
-    if periodic:
-        d = np.minimum(d, 1.0 - d)
-    d = np.sqrt((d * d).sum(-1))
-    np.fill_diagonal(d, np.inf)
-    return d.min(axis=1)
 
 
 # --------------------------------------------------------------------------
@@ -216,14 +208,14 @@ def test_nn_distances_match_brute_force(periodic):
     dup = rng.random((100, 2))
     cases.append(np.vstack([dup, dup[:10]]))  # duplicate points
     for xy in cases:
-        np.testing.assert_allclose(ps.nn_distances(xy, periodic), brute_nn(xy, periodic),
+        np.testing.assert_allclose(ps.nn_distances(xy, periodic), nearest_neighbour_distances(xy, periodic),
                                    rtol=1e-12, atol=0)
     if not periodic:  # the plane: any coordinates
         xy = 50.0 * rng.normal(size=(400, 2))
-        np.testing.assert_allclose(ps.nn_distances(xy, False), brute_nn(xy, False), rtol=1e-12)
+        np.testing.assert_allclose(ps.nn_distances(xy, False), nearest_neighbour_distances(xy, False), rtol=1e-12)
     if periodic:  # coordinates are taken modulo 1
         xy = rng.random((200, 2))
-        np.testing.assert_allclose(ps.nn_distances(xy + [3.0, -2.0]), brute_nn(xy, True), rtol=1e-12)
+        np.testing.assert_allclose(ps.nn_distances(xy + [3.0, -2.0]), nearest_neighbour_distances(xy, True), rtol=1e-12)
     assert np.isinf(ps.nn_distances([[0.3, 0.3]], periodic)[0])
     assert ps.nn_distances(np.zeros((0, 2)), periodic).shape == (0,)
 
