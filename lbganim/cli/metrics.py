@@ -98,10 +98,11 @@ def measure(args):
     if tuple(src.size) != (w, h):
         raise LbganimError(f"--source frames are {src.size[0]}x{src.size[1]} but the points are {w}x{h}")
     prev = None
-    lut = darkness_table()
+    dp = _render_density_params(pdir)
+    lut = darkness_table(dp)
     with src:
         for k, (_, img) in enumerate(src):
-            cur = frame_density(img, table=lut)  # the render's own density and grey
+            cur = frame_density(img, dp, table=lut)  # the render's own density and grey
             if prev is not None:
                 f = flow(prev[1], cur[1])
                 r = M.pair(frames[k - 1], frames[k], f)
@@ -128,3 +129,12 @@ def _source_files(source):
     if p.exists():
         return [p]
     return [Path(m) for m in glob.glob(source, recursive=True)]
+
+
+def _render_density_params(pdir: Path):
+    """The render's [density] parameters from its saved config (defaults without one)."""
+    from .. import params as P
+
+    cfg = pdir / "config.toml"
+    data = P.read_toml(cfg) if cfg.is_file() else {}
+    return P.build(P.DensityParams, data.get("density"))
