@@ -70,9 +70,19 @@ def _catch_stop_signals():
 def main(argv=None) -> int:
     import signal
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
     old = _catch_stop_signals()
+    try:
+        # building the parser imports numpy & co: a stop there is a stop too
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except (KeyboardInterrupt, Stopped) as e:
+        _restore(old)
+        signum = e.signum if isinstance(e, Stopped) else signal.SIGINT
+        print(f"lbganim: stopped by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
+    except SystemExit:
+        _restore(old)
+        raise
     try:
         return int(args.run(args) or 0)
     except Stopped as e:
@@ -94,5 +104,11 @@ def main(argv=None) -> int:
         print(f"lbganim {args.command}: interrupted; no partial output was left", file=sys.stderr)
         return 128 + signal.SIGINT
     finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+        _restore(old)
+
+
+def _restore(old):
+    import signal
+
+    for sig, handler in old.items():
+        signal.signal(sig, handler)
