@@ -4,12 +4,13 @@ Frame 0 converges from one point. Every later frame starts from the previous fra
 dots moved by the forward flow, drops dots that left the picture, and runs a few LBG
 iterations at a fixed wide hysteresis: dots travel with the content, new ones are
 born by splitting only where ink is missing, surplus ones die by removal. A scene cut
-(the flow-compensated difference jumps) re-converges from one point instead.
+(found by :class:`lbganim.shots.CutDetector`, or given) re-converges from one point
+instead, with ids and randomness that depend on the seed and the cut's frame index only
+(:func:`lbganim.shots.shot_origin`), so every shot can be rendered on its own.
 """
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,7 @@ from . import params as P
 from .density import darkness, to_grey
 from .flow import FLOW_METHODS, FlowProvider, inside
 from .params import option
+from .shots import CutDetector, shot_origin
 from .stipple import Result, Stippler
 
 
@@ -35,8 +37,9 @@ class AnimateParams(P.ParamGroup):
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
-    scene_cut: float = option(0.12, gt=0.0, hi=1.0,
-                              help="mean flow-compensated grey difference (0..1) that marks a scene cut")
+    scene_cut: float = option(0.04, gt=0.0, hi=1.0,
+                              help="cut score (0..1: mean grey change that motion of a thumbnail pixel "
+                                   "cannot explain, see lbganim.shots) that marks a scene cut")
     scene_cut_ratio: float = option(4.0, gt=1.0, hi=1000.0,
                                     help="... and how many times the recent median it must exceed")
 
@@ -87,7 +90,7 @@ class FrameResult:
     result: Result
     cut: bool = False
     advected: int = 0  # dots carried in from the previous frame (after dropping leavers)
-    difference: float = 0.0  # flow-compensated grey difference to the previous frame
+    difference: float = 0.0  # cut score against the previous frame (lbganim.shots.cut_score)
     timings: dict = field(default_factory=dict)
 
 
@@ -128,7 +131,7 @@ class Animator:
         self.stippler: Stippler | None = None
         self.prev_grey_u8 = None
         self.prev: Result | None = None
-        self.differences: deque = deque(maxlen=10)
+        self.detector = CutDetector.from_params(animate)
         self.step_counter = 0
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
@@ -137,7 +140,7 @@ class Animator:
     def state(self) -> dict:
         """What a points file must hold besides the dots to continue exactly."""
         return dict(next_id=self.prev.next_id, step_counter=self.step_counter,
-                    size_scale=self.size_scale, differences=np.asarray(self.differences, np.float64))
+                    size_scale=self.size_scale, differences=self.detector.state())
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
         """Continue after a saved frame (its points file and its source frame)."""
@@ -148,7 +151,7 @@ class Animator:
                            mass_ratio=np.ones(len(points["id"])), next_id=int(points["next_id"]))
         self.step_counter = int(points["step_counter"])
         self.size_scale = float(points["size_scale"])
-        self.differences = deque(points["differences"].tolist(), maxlen=10)
+        self.detector.restore(points["differences"], grey_u8)
         self.prev_grey_u8 = grey_u8
 
     # -- the loop ------------------------------------------------------------------
@@ -167,9 +170,14 @@ class Animator:
         return darkness(grey, self.dp), (grey * 255.0 + 0.5).astype(np.uint8)
 
     def frame(self, index: int, frame=None, *, rho=None, grey_u8=None, prepared: Prepared | None = None,
-              size_map=None) -> FrameResult:
+              size_map=None, cut: bool | None = None) -> FrameResult:
         """Stipple the next frame: an image, its density and 8-bit grey, or a
-        :class:`Prepared` one (which may carry the flow from the previous frame)."""
+        :class:`Prepared` one (which may carry the flow from the previous frame).
+
+        ``cut``: whether the frame starts a new shot; None lets the cut detector decide
+        (analytic flows, for procedural sources, have no cuts). ``index`` is the frame's
+        index in the input: a shot's ids and randomness derive from its first frame's.
+        """
         flow = None
         if prepared is not None:
             rho, grey_u8, flow = prepared.rho, prepared.grey_u8, prepared.flow
@@ -180,11 +188,15 @@ class Animator:
             if rho is None:
                 rho, grey_u8 = self.density_of(frame)
             t["density"] = time.perf_counter() - t0
-        if self.prev is None:
-            res = self._converge(rho, size_map, t)
-            out = FrameResult(index, res, cut=False, timings=t)
+        score = 0.0
+        if getattr(self.flow, "needs_frames", True):
+            cut, score = self.detector.update(grey_u8, cut)
+        if self.prev is None or cut:
+            res = self._converge(rho, size_map, t, first=index)
+            out = FrameResult(index, res, cut=self.prev is not None, difference=score, timings=t)
         else:
             out = self._follow(index, rho, grey_u8, size_map, t, flow)
+            out.difference = score
         self.prev = out.result
         self.prev_grey_u8 = grey_u8
         return out
@@ -195,10 +207,15 @@ class Animator:
         st.size_scale = self.size_scale
         return st
 
-    def _converge(self, rho, size_map, t, next_id=0):
+    def _converge(self, rho, size_map, t, first=0):
         t0 = time.perf_counter()
+        origin = shot_origin(first)
+        if self.prev is not None and self.prev.next_id > origin:
+            raise P.LbganimError(f"the shot before frame {first} used more ids than a shot may "
+                                 f"(next id {self.prev.next_id} > {origin})")
         st = self._new_stippler(rho, size_map)
-        st.next_id = next_id
+        st.next_id = origin
+        st.step_counter = origin  # the random start and split jitter of a shot: seed and `first` only
         st.size_scale = 1.0
         st.init_random()
         res = st.run()
@@ -210,9 +227,7 @@ class Animator:
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
         prev = self.prev
         t0 = time.perf_counter()
-        needs_frames = getattr(self.flow, "needs_frames", True)
-        diff = 0.0
-        if needs_frames:
+        if getattr(self.flow, "needs_frames", True):
             if flow is None:
                 flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
                 t["flow"] = time.perf_counter() - t0
@@ -220,21 +235,12 @@ class Animator:
             from .flow import advect
 
             xy = advect(prev.xy, flow)
-            diff = compensated_difference(self.prev_grey_u8, grey_u8, flow)
             t["advect"] = time.perf_counter() - t1
         else:
             xy = self.flow.move(prev.xy, None, None, index - 1)
             t["flow"] = 0.0
             t["advect"] = time.perf_counter() - t0
-        recent = float(np.median(self.differences)) if self.differences else 0.0
-        cut = needs_frames and diff > self.ap.scene_cut and diff > self.ap.scene_cut_ratio * recent
-        if not cut:
-            self.differences.append(diff)
         h, w = rho.shape
-        if cut:
-            self.differences.clear()
-            res = self._converge(rho, size_map, t, next_id=prev.next_id)
-            return FrameResult(index, res, cut=True, difference=diff, timings=t)
         keep = inside(xy, w, h)
         t0 = time.perf_counter()
         st = self._new_stippler(rho, size_map)
@@ -251,4 +257,4 @@ class Animator:
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
         t["stipple"] = time.perf_counter() - t0
-        return FrameResult(index, res, advected=int(keep.sum()), difference=diff, timings=t)
+        return FrameResult(index, res, advected=int(keep.sum()), timings=t)

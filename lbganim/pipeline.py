@@ -81,17 +81,17 @@ class RenderStats:
             self.timings[k] = self.timings.get(k, 0.0) + v
 
 
-def finished_frames(points_dir: Path) -> int:
-    """How many consecutive points files (from frame 0) a previous run left."""
+def finished_frames(points_dir: Path, first: int = 0) -> int:
+    """How many consecutive points files (from frame ``first``) a previous run left."""
     k = 0
-    while (points_dir / POINTS_NAME.format(k)).exists():
+    while (points_dir / POINTS_NAME.format(first + k)).exists():
         k += 1
     return k
 
 
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
-                     label="frames") -> RenderStats:
+                     label="frames", first=0, on_frame=None) -> RenderStats:
     """Stipple ``frames`` and write every output.
 
     Parameters
@@ -103,6 +103,10 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     fps : float; size : (W, H) of the frames.
     render : RenderParams for the raster and SVG outputs.
     config_text : TOML saved beside the outputs (and compared on resume).
+    first : number of the first frame: a shot of a longer render (lbganim.distributed)
+        writes its frames' points files and sequence files from there (with ``resume``,
+        continuing after its own finished frames); its video outputs hold its frames only.
+    on_frame : called with each finished frame's number (progress across processes).
     """
     from .io.sinks import BackgroundSink, open_sink
     from .params import RenderParams
@@ -114,7 +118,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     if resume:
         if pdir is None:
             raise LbganimError("--resume needs --points-dir (the finished frames live there)")
-        done = finished_frames(pdir)
+        done = first + finished_frames(pdir, first)
         saved = pdir / "config.toml"
         if config_text is not None and saved.exists() and saved.read_text() != config_text:
             raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
@@ -156,7 +160,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             except StopIteration:
                 break
             stats.add({"source": time.perf_counter() - t0})  # decoding or fractal, density, flow
-            n = stats.frames + stats.resumed
+            n = first + stats.frames + stats.resumed
             if n < done:
                 # finished by an earlier run: re-encode from its points file
                 pts = load_points(pdir / POINTS_NAME.format(n))
@@ -195,6 +199,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"dots {len(xy)}" + ("  cut" if cut else ""))
+            if on_frame is not None:
+                on_frame(n)
         for s in sinks:
             t0 = time.perf_counter()
             s.close()

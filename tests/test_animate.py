@@ -387,7 +387,7 @@ def test_compensated_difference_small_for_explained_motion():
     exact = motion.dense()
     assert compensated_difference(a, b, exact) < 0.02
     assert compensated_difference(a, b, -exact) > 2 * compensated_difference(a, b, exact)
-    assert compensated_difference(a, other, exact) > 0.12  # the default scene_cut threshold
+    assert compensated_difference(a, other, exact) > 0.12
 
 
 # --------------------------------------------------------------------------------------------------

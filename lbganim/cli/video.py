@@ -6,6 +6,7 @@ import sys
 from .. import params as P
 from ..errors import LbganimError
 from . import _common as C
+from . import batch
 
 
 def add_parser(sub):
@@ -18,7 +19,9 @@ def add_parser(sub):
                     "every later frame starts from the previous dots moved by the optical flow "
                     "and runs a few LBG iterations, so dots travel with the content (paper 4.3).",
         formatter_class=C.HelpFormatter)
-    p.add_argument("input", help="video file, image directory, glob pattern ('frames/*.png') or image")
+    p.add_argument("input", nargs="+",
+                   help="video file, image directory, glob pattern ('frames/*.png') or image; "
+                        "several: a batch (see --workers)")
     add_output_args(p)
     p.add_argument("--fps", type=float, help="frame rate of the outputs (default: the input's)")
     p.add_argument("--start", type=int, default=0, help="first input frame to use")
@@ -29,6 +32,7 @@ def add_parser(sub):
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
+    batch.add_args(p)
     p.set_defaults(run=run)
 
 
@@ -60,8 +64,21 @@ def parse_resize(text):
         raise LbganimError(f"--resize must be a factor in (0, 4] or WIDTHxHEIGHT (got {text!r})") from None
 
 
+def resolve_groups(args):
+    from ..animate import AnimateParams
+
+    return C.resolve(args, AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+
+
+def config_text(args, input, fps, groups) -> str:
+    """The TOML saved beside the outputs (compared by --resume)."""
+    source_line = (f"lbganim video {input} start={args.start} frames={args.frames} "
+                   f"resize={args.resize} fps={fps}")
+    return P.to_toml(list(groups), header=source_line)
+
+
 def run(args) -> int:
-    from ..animate import AnimateParams, Animator
+    from ..animate import Animator
     from ..flow import make_flow
     from ..io.frames import open_source
     from ..pipeline import parse_outputs, print_summary, render_animation
@@ -76,14 +93,14 @@ def run(args) -> int:
         raise LbganimError(f"--start must be >= 0 (got {args.start})")
     if args.fps is not None and not 0 < args.fps <= 1000:
         raise LbganimError(f"--fps must be in (0, 1000] (got {args.fps})")
-    ap, sp, dp, rp = C.resolve(args, AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
-    source = open_source(args.input, start=args.start, frames=args.frames,
+    if batch.wanted(args):  # several inputs, --workers or --scheduler
+        return batch.run(args, sys.modules[__name__])
+    ap, sp, dp, rp = resolve_groups(args)
+    source = open_source(args.input[0], start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
     flow = make_flow(ap.flow, scale=ap.flow_scale)
     fps = args.fps or source.fps
-    source_line = (f"lbganim video {args.input} start={args.start} frames={args.frames} "
-                   f"resize={args.resize} fps={fps}")
-    config = P.to_toml([ap, sp, dp, rp], header=source_line)
+    config = config_text(args, args.input[0], fps, (ap, sp, dp, rp))
     warmup()
     with source:
         stats = render_animation(

@@ -1,0 +1,174 @@
+"""``lbganim video`` with several inputs, ``--workers`` or ``--scheduler``: batches and
+shot-parallel rendering (:mod:`lbganim.distributed`).
+
+Output names: ``{name}`` in ``-o`` or ``--points-dir`` stands for the input's file name
+without extension. With several inputs an ``-o DIR/`` means ``DIR/{name}.mp4`` and
+``--points-dir DIR`` means ``DIR/{name}``.
+"""
+from __future__ import annotations
+
+import copy
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from ..errors import LbganimError
+
+
+def add_args(p):
+    g = p.add_argument_group(
+        "parallel rendering (needs pip install 'lbganim[distributed]')",
+        "Shots (the frames between scene cuts) are independent: each one is a Dask task, the "
+        "result is the same as a sequential render's. Inputs, outputs and --points-dir must be "
+        "on a folder every worker sees under the same path.")
+    g.add_argument("--workers", type=int, metavar="N",
+                   help="start a local Dask cluster of N worker processes (one shot each at a time)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use a running Dask cluster (tcp://host:8786, see 'dask scheduler')")
+    g.add_argument("--worker-threads", type=int, default=1, metavar="T",
+                   help="numba/OpenCV threads of each shot task")
+    g.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for --scheduler")
+
+
+def wanted(args) -> bool:
+    """Whether this call is a batch or a parallel render (else the plain sequential one)."""
+    named = any("{name}" in str(o) for o in list(args.output) + [args.points_dir or ""])
+    return len(args.input) > 1 or args.workers is not None or bool(args.scheduler) or named
+
+
+def _name_of(path: str) -> str:
+    p = Path(path.rstrip("/"))
+    name = p.stem if p.suffix else p.name
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "input"
+
+
+def expand(args) -> list[tuple[str, str, list[str], str | None]]:
+    """(input, name, outputs, points dir) per input, ``{name}`` filled in."""
+    several = len(args.input) > 1
+    names = [_name_of(i) for i in args.input]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise LbganimError(f"several inputs share the name {dup[0]!r}: outputs would collide "
+                           "(rename one or render them separately)")
+    out = []
+    for inp, name in zip(args.input, names):
+        outs = []
+        for o in args.output:
+            o = str(o)
+            if several and "{name}" not in o:
+                if not o.endswith("/"):
+                    raise LbganimError(f"with several inputs, -o must be a folder ending in / or hold "
+                                       f"{{name}} (got {o})")
+                o = o + "{name}.mp4"
+            outs.append(o.replace("{name}", name))
+        pdir = args.points_dir
+        if pdir is not None:
+            pdir = str(pdir)
+            if several and "{name}" not in pdir:
+                pdir = str(Path(pdir) / "{name}")
+            pdir = pdir.replace("{name}", name)
+        out.append((inp, name, outs, pdir))
+    return out
+
+
+def run(args, video) -> int:
+    """Run a batch or parallel render; ``video`` is the ``lbganim video`` module."""
+    if args.workers is not None and args.scheduler:
+        raise LbganimError("give --workers N or --scheduler ADDRESS, not both")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise LbganimError(f"--workers must be in 1..1024 (got {args.workers})")
+    if not 1 <= args.worker_threads <= 256:
+        raise LbganimError(f"--worker-threads must be in 1..256 (got {args.worker_threads})")
+    if not 0 < args.connect_timeout <= 3600:
+        raise LbganimError(f"--connect-timeout must be in (0, 3600] s (got {args.connect_timeout})")
+    if not args.output and not args.points_dir:
+        raise LbganimError("nothing to write: give -o OUT and/or --points-dir DIR")
+    plan = expand(args)
+    outs = [o for _, _, os_, _ in plan for o in os_] + [p for *_, p in plan if p]
+    if len(set(outs)) != len(outs):
+        raise LbganimError("two inputs would write the same output: use {name} in -o / --points-dir")
+    if args.workers is None and not args.scheduler:
+        return _sequential(args, plan, video)
+    from ..distributed import require_dask
+
+    require_dask()  # before any work: a one-line error if the extra is missing
+    jobs = [_job(args, video, *item) for item in plan]
+    from ..distributed import connect, render_jobs
+
+    quiet = args.quiet
+    from . import _common as C
+
+    t0 = time.perf_counter()
+    with connect(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout) as client:
+        n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        stats = render_jobs(client, jobs, resume=args.resume, threads=args.worker_threads,
+                            progress=C.show_progress(args))
+    seconds = time.perf_counter() - t0
+    if not quiet:
+        for job, st in zip(jobs, stats):
+            msg = (f"{job.input}: {st.frames} frames stippled in {st.shots} shot(s)"
+                   + (f", {st.resumed} resumed" if st.resumed else "")
+                   + (f", {st.skipped_shots} shot(s) already finished" if st.skipped_shots else ""))
+            if job.videos:
+                msg += "; video " + ", ".join("joined without re-encoding" if c else "encoded from the points"
+                                              for c in st.concatenated)
+            print(msg)
+            where = [o.path for o in job.outputs] + ([job.points_dir] if job.keep_points else [])
+            print("written: " + ", ".join(where))
+        total = sum(st.frames for st in stats)
+        print(f"{total} frames in {seconds:.1f} s on {n_workers} worker(s) "
+              f"({total / seconds if seconds > 0 else float('nan'):.1f} frames/s)", file=sys.stderr)
+    return 0
+
+
+def _sequential(args, plan, video) -> int:
+    """One input after the other, each exactly as ``lbganim video IN ...`` renders it."""
+    for inp, _, outs, pdir in plan:
+        one = copy.copy(args)
+        one.input, one.output, one.points_dir = [inp], outs, pdir
+        video.run(one)
+    return 0
+
+
+def _job(args, video, inp, name, outs, pdir):
+    """Open the input (errors before any work), prepare its points folder like a sequential
+    render does, write its configs."""
+    from ..distributed import Job
+    from ..io.atomic import write_text
+    from ..io.frames import open_source
+    from ..pipeline import parse_outputs
+    from .video import parse_resize
+
+    outputs = parse_outputs(outs)
+    groups = video.resolve_groups(args)
+    resize = parse_resize(args.resize)
+    with open_source(inp, start=args.start, frames=args.frames, resize=resize) as src:
+        fps, size = args.fps or src.fps, tuple(src.size)
+    config = video.config_text(args, inp, fps, groups)
+    base = Path(pdir) if pdir else Path(outputs[0].path.rstrip("/")).parent
+    work = base / f".lbganim-{name}.work" if not pdir else Path(pdir) / ".work"
+    points = Path(pdir) if pdir else work / "points"
+    if args.resume:
+        if pdir is None:
+            raise LbganimError("--resume needs --points-dir (the finished frames live there)")
+        saved = points / "config.toml"
+        if saved.exists() and saved.read_text() != config:
+            raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
+    else:
+        shutil.rmtree(work, ignore_errors=True)
+        if points.exists():
+            # a new render replaces an older one's points files (as a sequential render does)
+            for old in points.glob("frame_*.npz"):
+                old.unlink()
+    points.mkdir(parents=True, exist_ok=True)
+    if pdir:
+        write_text(points / "config.toml", config)
+    for o in outputs:
+        if o.kind == "video":
+            p = Path(o.path)
+            write_text(p.with_name(p.stem + ".config.toml"), config)
+    return Job(name=name, input=inp, start=args.start, frames=args.frames, resize=resize, fps=fps,
+               size=size, outputs=tuple(outputs), points_dir=str(points), keep_points=pdir is not None,
+               work=str(work), config_text=config, params=tuple(groups))

@@ -1,0 +1,425 @@
+"""Shot-parallel rendering on Dask distributed: every shot of every input is one task.
+
+Frames inside a shot depend on each other (each starts from the previous frame's dots);
+shots do not (a cut re-converges from one point, with ids and randomness derived from the
+seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
+
+1. **scan** (one task per input): decode the input once and run the cut detector, the
+   same one the sequential frame loop runs online, giving the shot list;
+2. **render_shot** (one task per shot, longest first): open the input at the shot's first
+   frame and run the ordinary frame loop (:func:`lbganim.pipeline.render_animation`) over
+   the shot. It writes the points files and PNG/SVG frames under their final names, exactly
+   what a sequential run writes, and one video segment per video output;
+3. **assemble** (here, in the calling process): join the segments of each video output
+   in order with ffmpeg's concat demuxer without re-encoding (every segment is H.264 from
+   the same encoder settings and starts with a key frame); where that is not possible (a
+   GIF, or ffmpeg refuses) the frames are rendered again from the points files and encoded
+   once, as a sequential run would.
+
+Faults: a shot task always resumes from its own finished points files, so a worker killed
+in the middle of a shot loses only that shot's unfinished frames; the scheduler re-runs
+the task elsewhere. ``--resume`` skips the shots that are complete.
+
+Everything a task reads or writes (inputs, points, segments, outputs) must be on a folder
+that every worker sees under the same path. Dask is imported only by :func:`connect` (and
+inside tasks, which run in Dask workers).
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+import shutil
+import subprocess
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import LbganimError
+from .pipeline import POINTS_NAME, Output
+from .shots import Shot, shots_from_cuts
+
+#: Dask event topic on which shot tasks report finished frames
+PROGRESS_TOPIC = "lbganim-frame"
+#: a task may lose its worker this many times before the render fails (Dask's allowed-failures)
+SEGMENT_DIR = "segments"
+_CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One input of a render and everything its tasks need (picklable).
+
+    ``points_dir`` is where the points files go: the user's ``--points-dir`` or, without
+    one, a folder inside ``work`` that is removed when the render is done. ``work`` holds
+    the video segments; it must be visible to every worker.
+    """
+
+    name: str
+    input: str
+    start: int
+    frames: int | None
+    resize: object
+    fps: float
+    size: tuple
+    outputs: tuple
+    points_dir: str
+    keep_points: bool
+    work: str
+    config_text: str
+    params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams)
+
+    @property
+    def videos(self) -> list[Output]:
+        return [o for o in self.outputs if o.kind == "video"]
+
+    def segment(self, k: int, shot: Shot) -> Path:
+        """Segment file of video output ``k`` for ``shot``."""
+        ext = Path(self.videos[k].path).suffix.lower()
+        return Path(self.work) / SEGMENT_DIR / f"{k}" / f"shot_{shot.first:06d}{ext}"
+
+    def segmented(self, k: int) -> bool:
+        """Whether video output ``k`` is made of per-shot segments (else from the points)."""
+        return Path(self.videos[k].path).suffix.lower() in _CONCAT_EXT
+
+
+@dataclass
+class JobStats:
+    """What a render of one job did, for the summary."""
+
+    frames: int = 0
+    resumed: int = 0
+    shots: int = 0
+    skipped_shots: int = 0
+    points: int = 0
+    concatenated: list = field(default_factory=list)  # per video output: True if joined without re-encoding
+    task_seconds: float = 0.0
+
+
+# --------------------------------------------------------------------------------------------------
+# tasks (run in Dask workers)
+# --------------------------------------------------------------------------------------------------
+
+def _set_threads(threads: int):
+    """One shot per core: numba and OpenCV threads of this worker process."""
+    import cv2
+    import numba
+
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    cv2.setNumThreads(int(threads))
+
+
+def scan(job: Job) -> tuple[list[int], int]:
+    """The input's cut frame numbers and frame count (the sequential loop's decisions)."""
+    from .animate import Animator
+    from .io.frames import open_source
+    from .shots import detect_cuts
+
+    ap, sp, dp, _ = job.params
+    anim = Animator(sp, dp, ap, flow=None)  # only for its grey conversion
+    with open_source(job.input, start=job.start, frames=job.frames, resize=job.resize) as src:
+        return detect_cuts(((k, anim.density_of(f)[1]) for k, (_, f) in enumerate(src)), ap)
+
+
+def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
+    """Render one shot into its final points/sequence files and its video segments."""
+    from .animate import Animator
+    from .flow import make_flow
+    from .io.frames import open_source
+    from .pipeline import render_animation
+    from .warmup import warmup
+
+    _set_threads(threads)
+    warmup()
+    ap, sp, dp, rp = job.params
+    outputs = [Output("video", str(job.segment(k, shot))) for k in range(len(job.videos))
+               if job.segmented(k)]
+    outputs += [o for o in job.outputs if o.kind != "video"]
+    report = _reporter(job.name)
+    t0 = time.perf_counter()
+    with open_source(job.input, start=job.start + shot.first, frames=shot.count,
+                     resize=job.resize) as src:
+        if tuple(src.size) != tuple(job.size):
+            raise LbganimError(f"{job.input}: frame size {src.size} at frame {shot.first} differs "
+                               f"from {job.size}")
+        stats = render_animation(src, Animator(sp, dp, ap, make_flow(ap.flow, scale=ap.flow_scale)),
+                                 outputs, fps=job.fps, size=job.size, points_dir=job.points_dir,
+                                 resume=True, render=rp, first=shot.first, on_frame=report)
+    got = stats.frames + stats.resumed
+    if got != shot.count or stats.cuts:
+        # the scan and this task decode the same frames and run the same detector
+        raise LbganimError(f"{job.input}: shot at frame {shot.first} gave {got} of {shot.count} frames "
+                           f"and {stats.cuts} cut(s) the scan did not find: is the input changing?")
+    return dict(frames=stats.frames, resumed=stats.resumed, points=int(sum(stats.points)),
+                seconds=time.perf_counter() - t0)
+
+
+def _reporter(name: str):
+    """on_frame callback that tells the client about each finished frame (None outside Dask)."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return None
+    return lambda n: worker.log_event(PROGRESS_TOPIC, [name, int(n)])
+
+
+# --------------------------------------------------------------------------------------------------
+# the cluster
+# --------------------------------------------------------------------------------------------------
+
+def require_dask():
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise LbganimError("--workers and --scheduler need Dask, an optional extra: "
+                           "pip install 'lbganim[distributed]'") from None
+
+
+@contextlib.contextmanager
+def connect(*, workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
+    """A Dask client: a new local cluster of ``workers`` processes, or an existing
+    cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
+    require_dask()
+    import distributed
+
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+            except (OSError, TimeoutError, ValueError, TypeError) as e:
+                msg = str(e).strip().splitlines()
+                raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
+                                   f"{': ' + msg[0] if msg else ''}") from None
+        else:
+            # one single-threaded worker process per shot in flight; the dashboard needs bokeh
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                               host="127.0.0.1", dashboard_address=None,
+                                               silence_logs=logging.ERROR)
+            client = distributed.Client(cluster, set_as_default=False)
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --------------------------------------------------------------------------------------------------
+# the render
+# --------------------------------------------------------------------------------------------------
+
+def shot_finished(job: Job, shot: Shot) -> bool:
+    """All of a shot's points files, sequence frames and video segments exist."""
+    pdir = Path(job.points_dir)
+    for n in range(shot.first, shot.end):
+        if not (pdir / POINTS_NAME.format(n)).exists():
+            return False
+        if any(not o.frame_path(n).exists() for o in job.outputs if o.kind != "video"):
+            return False
+    return all(job.segment(k, shot).exists() for k in range(len(job.videos)) if job.segmented(k))
+
+
+def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=False,
+                retries=2) -> list[JobStats]:
+    """Render every job's shots on the cluster behind ``client``, then assemble the videos.
+
+    Points directories must have been prepared (cleared, or checked for ``resume``) and
+    the configs written by the caller.
+    """
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    stats = {j.name: JobStats() for j in jobs}
+    by_name = {j.name: j for j in jobs}
+    bar = _Progress(progress)
+    client.subscribe_topic(PROGRESS_TOPIC, bar.event)
+    try:
+        pending = as_completed(loop=client.loop)
+        kinds = {}
+        for j in jobs:
+            f = client.submit(scan, j, key=f"lbganim-scan-{j.name}-{token}", retries=retries, pure=False)
+            kinds[f.key] = ("scan", j, None)
+            pending.add(f)
+        shots = {j.name: [] for j in jobs}
+        for fut in pending:
+            kind, job, shot = kinds.pop(fut.key)
+            result = _result(fut, job, shot)
+            st = stats[job.name]
+            if kind == "scan":
+                cuts, n = result
+                if n == 0:
+                    raise LbganimError(f"{job.input}: the source gave no frames")
+                shots[job.name] = shots_from_cuts(cuts, n)
+                st.shots = len(shots[job.name])
+                bar.add_total(n, st.shots)
+                # longest shots first: the render cannot end before the longest one does
+                for s in sorted(shots[job.name], key=lambda s: -s.count):
+                    if resume and shot_finished(job, s):
+                        st.skipped_shots += 1
+                        st.resumed += s.count
+                        bar.shot_done(job.name, s)
+                        continue
+                    f = client.submit(render_shot, job, s, threads, priority=s.count, retries=retries,
+                                      pure=False, key=f"lbganim-shot-{job.name}-{s.first}-{token}")
+                    kinds[f.key] = ("shot", job, s)
+                    pending.add(f)
+            else:
+                st.frames += result["frames"]
+                st.resumed += result["resumed"]
+                st.points += result["points"]
+                st.task_seconds += result["seconds"]
+                bar.shot_done(job.name, shot)
+    finally:
+        with contextlib.suppress(Exception):
+            client.unsubscribe_topic(PROGRESS_TOPIC)
+        bar.close()
+    for name, job in by_name.items():
+        stats[name].concatenated = assemble(job, shots[name])
+    return [stats[j.name] for j in jobs]
+
+
+def _result(fut, job, shot):
+    try:
+        return fut.result()
+    except LbganimError:
+        raise
+    except Exception as e:  # a worker lost too often (KilledWorker), a failed decode, ...
+        what = f"shot at frame {shot.first}" if shot is not None else "scan"
+        msg = str(e).strip().splitlines()
+        raise LbganimError(f"{job.input}: {what} failed: {type(e).__name__}"
+                           f"{': ' + msg[0][:200] if msg else ''}") from None
+
+
+class _Progress:
+    """Frames and shots done across workers (frames from the tasks' events, each counted once)."""
+
+    def __init__(self, enabled: bool):
+        self.bar = None
+        self.seen = set()
+        self.shots = self.shots_done = 0
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=0, unit="frame", desc="frames", dynamic_ncols=True)
+
+    def add_total(self, frames, shots):
+        self.shots += shots
+        if self.bar is not None:
+            self.bar.total += frames
+            self._postfix()
+
+    def event(self, event):
+        _, (name, n) = event
+        self._count(name, n)
+
+    def _count(self, name, n):
+        if (name, n) not in self.seen:
+            self.seen.add((name, n))
+            if self.bar is not None:
+                self.bar.update(1)
+
+    def shot_done(self, name, shot):
+        self.shots_done += 1
+        for n in range(shot.first, shot.end):  # events may trail the result
+            self._count(name, n)
+        self._postfix()
+
+    def _postfix(self):
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"shots {self.shots_done}/{self.shots}")
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+# --------------------------------------------------------------------------------------------------
+# assembly
+# --------------------------------------------------------------------------------------------------
+
+def assemble(job: Job, shots: list[Shot]) -> list[bool]:
+    """Write each video output of ``job`` from its segments (or its points files); then
+    remove the work folder. Returns, per video output, whether it was joined without
+    re-encoding."""
+    joined = []
+    n = shots[-1].end if shots else 0
+    for k, o in enumerate(job.videos):
+        ok = job.segmented(k) and concat_segments([job.segment(k, s) for s in shots], o.path, n)
+        if not ok:
+            encode_from_points(job, o, n)
+        joined.append(ok)
+    shutil.rmtree(job.work, ignore_errors=True)
+    return joined
+
+
+def concat_segments(segments, path, n_frames: int) -> bool:
+    """Join video segments into ``path`` without re-encoding (ffmpeg's concat demuxer).
+
+    False (and ``path`` untouched) if ffmpeg fails or the result has not ``n_frames`` frames.
+    """
+    import imageio_ffmpeg
+
+    from .io.atomic import atomic_path
+
+    path = Path(path)
+    listing = Path(segments[0]).parent / f"concat-{uuid.uuid4().hex[:8]}.txt"
+    # the demuxer's quoting: a ' inside a quoted name is written '\''
+    listing.write_text("".join("file '" + str(Path(s).resolve()).replace("'", "'\\''") + "'\n"
+                               for s in segments))
+    fmt = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}[path.suffix.lower()]
+    try:
+        with atomic_path(path) as tmp:
+            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostats", "-loglevel", "error",
+                   "-y", "-f", "concat", "-safe", "0", "-i", str(listing), "-map", "0:v", "-c", "copy"]
+            if fmt in ("mp4", "mov"):
+                cmd += ["-movflags", "+faststart"]
+            cmd += ["-f", fmt, "file:" + str(tmp)]
+            p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True)
+            if p.returncode != 0 or count_frames(tmp) != n_frames:
+                raise _NotJoined
+    except _NotJoined:
+        return False
+    finally:
+        listing.unlink(missing_ok=True)
+    return True
+
+
+class _NotJoined(Exception):
+    pass
+
+
+def count_frames(path) -> int:
+    """Video frames in a file, counted by ffmpeg without decoding."""
+    import imageio_ffmpeg
+
+    try:
+        return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
+    except (RuntimeError, OSError, ValueError):
+        return -1
+
+
+def encode_from_points(job: Job, output: Output, n_frames: int):
+    """Render frames 0..n-1 from the points files and encode them (the sequential way)."""
+    from .io.points import load_points
+    from .io.sinks import BackgroundSink, open_sink
+    from .render import raster
+
+    rp = job.params[3]
+    w, h = job.size
+    sink = BackgroundSink(open_sink(output.path, fps=job.fps,
+                                    size=(int(round(w * rp.scale)), int(round(h * rp.scale)))))
+    try:
+        for n in range(n_frames):
+            pts = load_points(Path(job.points_dir) / POINTS_NAME.format(n))
+            sink.write(raster(pts["xy"], pts["diameter"], w, h, scale=rp.scale, dot_scale=rp.dot_scale))
+        sink.close()
+    except BaseException:
+        sink.abort()
+        raise

@@ -1,0 +1,163 @@
+"""Shots: the hard-cut detector and the shot list, one source of cuts for every render.
+
+A scene cut ends a shot: the next frame re-converges from one point instead of following
+the dots (paper 4.3 carries dots only where the content moves). Shots are independent of
+each other, which is what lets a render farm them out (:mod:`lbganim.distributed`), so
+the detector must give the same cuts whether it runs online in the sequential frame loop
+or as a pre-pass over the whole input. It is *causal* (a frame's decision depends on the
+frames up to it only) and cheap: it works on a small grey thumbnail and needs no flow.
+
+**Score.** Both frames are shrunk (area average) to :data:`THUMB_WIDTH` pixels wide. A
+thumbnail pixel of the new frame that lies inside the [min, max] range of the previous
+frame's 3x3 neighbourhood is explained by motion of up to one thumbnail pixel (the
+downscale factor in input pixels: 15 px on a 960-wide video); what lies outside is the
+score, the mean distance outside that range in grey units (0..1), averaged over both
+directions. Measured: translations, rotations and zooms of textures 0.0004-0.011, real
+footage (a highway drive, a crowd) at most 0.002, unrelated textures or scenes 0.11-0.23.
+
+**Decision.** A cut when the score exceeds ``scene_cut`` and ``scene_cut_ratio`` times the
+median of the recent scores of the current shot (a steady fast pan scores high on every
+frame and is no cut). The history restarts at every cut, so the detector's state at the
+first frame of a shot depends on that frame alone: a shot can be rendered without the
+frames before it, with the same decisions.
+
+**Ids and randomness of a shot.** A shot whose first frame has input index ``f`` starts
+with ``next_id = f * SHOT_STRIDE`` and step counter ``f * SHOT_STRIDE`` (the counter keys
+the split jitter and the random start), not with whatever the previous shot left. Ids
+stay int64-unique across the video and are never reused: a shot of ``L`` frames owns
+``L * 2**32`` ids, far more than it can create (a frame holds at most
+:data:`~lbganim.stipple.MAX_POINTS` dots), and frame indices up to 2**31 fit.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import LbganimError
+
+#: width of the thumbnails the detector compares (height keeps the aspect ratio)
+THUMB_WIDTH = 64
+#: scores of the current shot whose median is the reference for the ratio test
+HISTORY = 10
+#: ids and step counters of a shot starting at input frame f begin at f * SHOT_STRIDE
+SHOT_STRIDE = 1 << 32
+MAX_FRAME_INDEX = (1 << 31) - 1
+
+
+def shot_origin(first: int) -> int:
+    """First id (and step counter) of a shot whose first frame has input index ``first``."""
+    if not 0 <= first <= MAX_FRAME_INDEX:
+        raise LbganimError(f"frame index {first} is out of range for shot ids (0..{MAX_FRAME_INDEX})")
+    return int(first) * SHOT_STRIDE
+
+
+def thumbnail(grey_u8: np.ndarray) -> np.ndarray:
+    """float32 (h, w) in [0, 1]: ``grey_u8`` area-averaged to :data:`THUMB_WIDTH` columns."""
+    import cv2
+
+    h, w = grey_u8.shape
+    tw = min(THUMB_WIDTH, w)
+    th = max(1, int(round(h * tw / w)))
+    small = cv2.resize(np.ascontiguousarray(grey_u8), (tw, th), interpolation=cv2.INTER_AREA)
+    return small.astype(np.float32) * np.float32(1.0 / 255.0)
+
+
+def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
+    """Mean grey distance (0..1) of each thumbnail outside the other's 3x3 [min, max] range.
+
+    Zero for any motion of up to one thumbnail pixel; large when the pictures are unrelated.
+    """
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+
+    def outside(a, b):
+        hi, lo = cv2.dilate(a, k), cv2.erode(a, k)
+        return float(np.maximum(np.maximum(b - hi, lo - b), 0.0).mean(dtype=np.float64))
+
+    return 0.5 * (outside(prev, next_) + outside(next_, prev))
+
+
+class CutDetector:
+    """Causal hard-cut detector (module docstring); feed it every frame in order.
+
+    Parameters
+    ----------
+    threshold : the score above which a frame may be a cut (``animate.scene_cut``).
+    ratio : ... and how many times the current shot's recent median it must exceed
+        (``animate.scene_cut_ratio``).
+    """
+
+    def __init__(self, threshold: float, ratio: float):
+        self.threshold, self.ratio = float(threshold), float(ratio)
+        self.prev: np.ndarray | None = None
+        self.scores: deque = deque(maxlen=HISTORY)
+
+    @classmethod
+    def from_params(cls, ap) -> "CutDetector":
+        return cls(ap.scene_cut, ap.scene_cut_ratio)
+
+    def update(self, grey_u8: np.ndarray, cut: bool | None = None) -> tuple[bool, float]:
+        """Take the next frame (uint8 (H, W) grey); returns (is a cut, score).
+
+        The first frame is no cut (it starts the first shot). ``cut`` overrides the
+        decision (a cut list given from outside); the state follows the decision made.
+        """
+        t = thumbnail(grey_u8)
+        prev, self.prev = self.prev, t
+        if prev is None or prev.shape != t.shape:
+            self.scores.clear()
+            return bool(cut), 0.0
+        score = cut_score(prev, t)
+        recent = float(np.median(self.scores)) if self.scores else 0.0
+        if cut is None:
+            cut = score > self.threshold and score > self.ratio * recent
+        if cut:
+            self.scores.clear()
+        else:
+            self.scores.append(score)
+        return bool(cut), score
+
+    # -- resuming ----------------------------------------------------------------------
+    def state(self) -> np.ndarray:
+        """The recent scores (float64), saved in points files as ``differences``."""
+        return np.asarray(self.scores, np.float64)
+
+    def restore(self, scores, grey_u8: np.ndarray):
+        """Continue after a frame: its saved scores and its grey picture."""
+        self.scores = deque(np.asarray(scores, np.float64).tolist(), maxlen=HISTORY)
+        self.prev = thumbnail(grey_u8)
+
+
+@dataclass(frozen=True)
+class Shot:
+    """Frames ``first .. first + count - 1`` (numbers within the render, from 0)."""
+
+    first: int
+    count: int
+
+    @property
+    def end(self) -> int:
+        return self.first + self.count
+
+
+def shots_from_cuts(cuts, n_frames: int) -> list[Shot]:
+    """The shots of ``n_frames`` frames whose cut frames are ``cuts`` (frame 0 implied)."""
+    starts = sorted({0, *(int(c) for c in cuts)})
+    if n_frames <= 0 or starts[-1] >= n_frames or starts[0] < 0:
+        raise LbganimError(f"cut list {list(cuts)} does not fit {n_frames} frames")
+    ends = starts[1:] + [n_frames]
+    return [Shot(a, b - a) for a, b in zip(starts, ends)]
+
+
+def detect_cuts(greys, ap) -> tuple[list[int], int]:
+    """Run the detector over (number, grey uint8) pairs: (cut frame numbers, frame count)."""
+    det = CutDetector.from_params(ap)
+    cuts, n = [], 0
+    for k, grey in greys:
+        if det.update(grey)[0]:
+            cuts.append(k)
+        n += 1
+    return cuts, n
