@@ -49,3 +49,19 @@ def splat_reference(xy, radius, h, w):
         cov = np.clip(r + 0.5 - np.hypot(xx - x, yy - y), 0.0, 1.0)
         out *= 1.0 - cov
     return out
+
+
+def cut_score_reference(a, b):
+    """Mean distance of each picture's pixels outside the other's 3x3 [min, max] range
+    (neighbours clipped at the border), averaged over both directions; loops, no OpenCV."""
+    def outside(p, q):
+        h, w = p.shape
+        total = 0.0
+        for r in range(h):
+            for c in range(w):
+                win = p[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2]
+                v = float(q[r, c])
+                total += max(v - float(win.max()), float(win.min()) - v, 0.0)
+        return total / (h * w)
+
+    return 0.5 * (outside(a, b) + outside(b, a))
