@@ -1,0 +1,298 @@
+"""Shot-parallel rendering on Dask (lbganim.distributed) through ``lbganim video``.
+
+The inputs are tiny H.264 clips generated here, each shot an unrelated moving texture (hard
+cuts). Every parallel render is compared with a sequential render of the same input: the points
+files (every array, bit for bit), the PNG and SVG frames (byte for byte) and the MP4 (frame
+count, and each decoded frame is the picture of its own points file). Clusters are real: a
+LocalCluster started by ``--workers``, and ``dask scheduler`` / ``dask worker`` processes on
+127.0.0.1 with ephemeral ports, stopped at the end.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from lbganim.cli import main
+from lbganim.io.points import load_points
+from lbganim.render import raster
+
+from test_video_cli import read_video
+
+W, H, FPS = 64, 48, 12
+SHOTS_A = (5, 4, 6, 5)  # three hard cuts
+SHOTS_B = (3, 4)
+FAST = ["--size", "3", "-q"]
+
+
+def texture(x, y, seed, k=24):
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(10.0, 40.0, k)
+    th, ph = rng.uniform(0.0, 2 * np.pi, (2, k))
+    v = np.zeros_like(x)
+    for i in range(k):
+        v += np.sin(2 * np.pi / lam[i] * (np.cos(th[i]) * x + np.sin(th[i]) * y) + ph[i])
+    return np.clip(0.5 + 0.22 * v / math.sqrt(k / 2), 0.0, 1.0)
+
+
+def write_clip(path, lengths, w=W, h=H, seed=1):
+    """An H.264 clip: shot s shows texture seed+s moving by (1.2, 0.5) px per frame."""
+    gx, gy = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    gen = imageio_ffmpeg.write_frames(str(path), (w, h), fps=FPS, codec="libx264", quality=None,
+                                      macro_block_size=1, output_params=["-crf", "10", "-preset", "ultrafast"],
+                                      ffmpeg_log_level="error")
+    gen.send(None)
+    for s, n in enumerate(lengths):
+        for t in range(n):
+            g = (texture(gx - 1.2 * t, gy - 0.5 * t, seed + s) * 255 + 0.5).astype(np.uint8)
+            gen.send(np.ascontiguousarray(np.repeat(g[:, :, None], 3, axis=2)))
+    gen.close()
+    return path
+
+
+def outputs(d: Path, name="{name}"):
+    return ["-o", f"{d}/{name}.mp4", "-o", f"{d}/{name}_png/%06d.png", "-o", f"{d}/{name}_svg/%06d.svg"]
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("inputs")
+    return write_clip(d / "a.mp4", SHOTS_A), write_clip(d / "b.mp4", SHOTS_B, seed=7)
+
+
+@pytest.fixture(scope="module")
+def reference(inputs, tmp_path_factory):
+    """Sequential renders of each input: folder with NAME.mp4, NAME_png/, NAME_svg/, pts/NAME/."""
+    d = tmp_path_factory.mktemp("sequential")
+    for inp in inputs:
+        name = inp.stem
+        assert main(["video", str(inp), *outputs(d, name), "--points-dir", str(d / "pts" / name), *FAST]) == 0
+    return d
+
+
+def assert_same_points(ref: Path, got: Path, n: int):
+    names = sorted(p.name for p in ref.glob("frame_*.npz"))
+    assert len(names) == n and names == sorted(p.name for p in got.glob("frame_*.npz"))
+    for name in names:
+        with np.load(ref / name) as a, np.load(got / name) as b:
+            assert sorted(a.files) == sorted(b.files)
+            for k in a.files:
+                assert a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k]), (name, k)
+
+
+def assert_same_files(ref: Path, got: Path, n: int):
+    files = sorted(p.name for p in ref.iterdir())
+    assert len(files) == n and files == sorted(p.name for p in got.iterdir())
+    for f in files:
+        assert (ref / f).read_bytes() == (got / f).read_bytes(), f
+
+
+def check_mp4(path: Path, pts: Path, n: int):
+    """n frames, and decoded frame k looks like the dots of points file k more than any other's."""
+    frames, fps = read_video(path)
+    assert fps == FPS
+    video = frames.astype(np.float64).mean(axis=3)
+    assert video.shape == (n, H, W)
+    drawn = []
+    for k in range(n):
+        p = load_points(pts / f"frame_{k:06d}.npz")
+        drawn.append(raster(p["xy"], p["diameter"], W, H).astype(np.float64))
+    err = np.array([[np.abs(v - d).mean() for d in drawn] for v in video])
+    assert (err.argmin(axis=1) == np.arange(n)).all()
+    assert err.diagonal().max() < 0.5 * np.sort(err, axis=1)[:, 1].min()
+
+
+def assert_render_equal(reference: Path, got: Path, got_pts: Path, name: str, n: int):
+    assert_same_points(reference / "pts" / name, got_pts, n)
+    assert_same_files(reference / f"{name}_png", got / f"{name}_png", n)
+    assert_same_files(reference / f"{name}_svg", got / f"{name}_svg", n)
+    check_mp4(got / f"{name}.mp4", got_pts, n)
+    assert (got / f"{name}.config.toml").read_text() == (reference / f"{name}.config.toml").read_text()
+
+
+# --------------------------------------------------------------------------------------------------
+# --workers: a LocalCluster, a batch of two inputs in one task pool
+# --------------------------------------------------------------------------------------------------
+
+def test_workers_batch_equals_sequential(inputs, reference, tmp_path, capsys):
+    out, pts = tmp_path / "out", tmp_path / "pts"
+    rc = main(["video", *map(str, inputs), "-o", f"{out}/", "-o", f"{out}/{{name}}_png/%06d.png",
+               "-o", f"{out}/{{name}}_svg/%06d.svg", "--points-dir", str(pts), "--workers", "2", "--size", "3"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert_render_equal(reference, out, pts / "a", "a", sum(SHOTS_A))
+    assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
+    assert (pts / "a" / "config.toml").read_text() == (reference / "pts" / "a" / "config.toml").read_text()
+    assert "in 4 shot(s)" in captured.out and "in 2 shot(s)" in captured.out
+    assert "joined without re-encoding" in captured.out
+    assert not list(out.glob(".*")) and not list(pts.glob("*/.work")), "work folders left behind"
+
+
+def test_sequential_path_imports_no_dask(inputs, tmp_path):
+    code = ("import sys; from lbganim.cli import main; "
+            f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4']); "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')); "
+            "print(rc, bad)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.stdout.strip() == "0 []", p.stdout + p.stderr
+
+
+# --------------------------------------------------------------------------------------------------
+# --scheduler: a real `dask scheduler` and `dask worker`s on 127.0.0.1
+# --------------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """(address, {pid: Popen} of the workers); everything stopped afterwards."""
+    d = tmp_path_factory.mktemp("cluster")
+    info = d / "scheduler.json"
+    dask = [sys.executable, "-m", "dask"]
+    procs = [subprocess.Popen(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                      "--scheduler-file", str(info)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    workers = {}
+    try:
+        deadline = time.monotonic() + 60
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        for _ in range(2):
+            p = subprocess.Popen(dask + ["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                                         "--host", "127.0.0.1", "--death-timeout", "60"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            procs.append(p)
+            workers[p.pid] = p
+        from distributed import Client
+
+        with Client(address, timeout=30, set_as_default=False) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield address, workers
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_path, capsys):
+    address, _ = cluster
+    out, pts = tmp_path / "out", tmp_path / "pts"
+    args = ["video", str(inputs[0]), *outputs(out, "a"), "--points-dir", str(pts), "--scheduler", address, *FAST]
+    assert main(args) == 0
+    n = sum(SHOTS_A)
+    assert_render_equal(reference, out, pts, "a", n)
+    # interrupted inside the third shot (frames 9-14): its last two frames and the video are lost
+    for k in (13, 14):
+        (pts / f"frame_{k:06d}.npz").unlink()
+    (out / "a.mp4").unlink()
+    kept = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
+    capsys.readouterr()
+    assert main(args[:-1] + ["--resume"]) == 0
+    said = capsys.readouterr().out
+    assert "2 frames stippled" in said and f"{n - 2} resumed" in said, said
+    assert {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz") if p.name in kept} == kept
+    assert_render_equal(reference, out, pts, "a", n)
+
+
+def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
+    """SIGKILL the worker in the middle of a shot: the shot is re-run elsewhere from its last
+    finished frame, the render completes and equals a clean sequential one."""
+    from distributed import Client
+
+    address, workers = cluster
+    inp = write_clip(tmp_path / "long.mp4", (30, 30), w=128, h=96, seed=3)
+    ref, pts = tmp_path / "ref", tmp_path / "pts"
+    assert main(["video", str(inp), "--points-dir", str(ref), *FAST]) == 0
+    rc = []
+    run = threading.Thread(target=lambda: rc.append(main(
+        ["video", str(inp), "-o", str(tmp_path / "long.mp4.out.mp4"), "--points-dir", str(pts),
+         "--scheduler", address, *FAST])))
+    killed, before = None, {}
+    with Client(address, timeout=30, set_as_default=False) as client:
+        pid_of = client.run(os.getpid)
+        run.start()
+        deadline = time.monotonic() + 120
+        while killed is None and run.is_alive() and time.monotonic() < deadline:
+            for worker, keys in client.processing().items():
+                for key in keys:
+                    if not str(key).startswith("lbganim-shot-"):
+                        continue
+                    first = int(str(key).rsplit("-", 2)[1])
+                    done = [k for k in range(first, first + 30) if (pts / f"frame_{k:06d}.npz").exists()]
+                    if 2 <= len(done) <= 25 and pid_of.get(worker) in workers:
+                        before = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
+                        p = workers.pop(pid_of[worker])
+                        p.kill()
+                        p.wait()
+                        killed = (first, len(done))
+                        break
+                if killed:
+                    break
+            time.sleep(0.01)
+    run.join(timeout=180)
+    assert killed is not None, "no worker was caught in the middle of a shot"
+    assert rc == [0]
+    assert_same_points(ref, pts, 60)
+    # the frames finished before the kill were not rendered again
+    after = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
+    assert {k: after[k] for k in before} == before
+    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "long.mp4.out.mp4"))[0] == 60
+
+
+# --------------------------------------------------------------------------------------------------
+# bad input: one line, exit status 2
+# --------------------------------------------------------------------------------------------------
+
+def one_line_error(capsys, args, *needles):
+    rc = main(["video", *map(str, args)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def test_unreachable_scheduler(inputs, tmp_path, capsys):
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q",
+                            "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1"],
+                   "cannot reach the Dask scheduler", f"127.0.0.1:{port}")
+    assert time.monotonic() - t0 < 30
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--workers", "0"], "--workers must be in 1..1024"),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not both"),
+    (["--workers", "2", "--worker-threads", "0"], "--worker-threads"),
+])
+def test_bad_parallel_options(inputs, tmp_path, capsys, extra, needle):
+    one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", *extra], needle)
+
+
+def test_batch_needs_named_outputs(inputs, tmp_path, capsys):
+    one_line_error(capsys, [*inputs, "-o", tmp_path / "one.mp4", "-q"], "{name}")
+
+
+def test_missing_extra(inputs, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # what an install without the extra gives
+    one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", "--workers", "2"],
+                   "pip install 'lbganim[distributed]'")
+    assert not (tmp_path / "p").exists(), "work started before the check"
