@@ -41,7 +41,6 @@ from .shots import Shot, shots_from_cuts
 
 #: Dask event topic on which shot tasks report finished frames
 PROGRESS_TOPIC = "lbganim-frame"
-#: a task may lose its worker this many times before the render fails (Dask's allowed-failures)
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 

@@ -138,6 +138,13 @@ def test_workers_batch_equals_sequential(inputs, reference, tmp_path, capsys):
     assert not list(out.glob(".*")) and not list(pts.glob("*/.work")), "work folders left behind"
 
 
+def test_sequential_batch_equals_single_renders(inputs, reference, tmp_path):
+    out, pts = tmp_path / "out", tmp_path / "pts"
+    assert main(["video", *map(str, inputs), *outputs(out), "--points-dir", str(pts), *FAST]) == 0
+    assert_render_equal(reference, out, pts / "a", "a", sum(SHOTS_A))
+    assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
+
+
 def test_sequential_path_imports_no_dask(inputs, tmp_path):
     code = ("import sys; from lbganim.cli import main; "
             f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4']); "
@@ -196,6 +203,12 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     assert main(args) == 0
     n = sum(SHOTS_A)
     assert_render_equal(reference, out, pts, "a", n)
+    from distributed import Client
+
+    from lbganim.distributed import PROGRESS_TOPIC
+
+    with Client(address, timeout=30, set_as_default=False) as c:  # the progress the workers reported
+        assert {tuple(msg) for _, msg in c.get_events(PROGRESS_TOPIC)} >= {("a", k) for k in range(n)}
     # interrupted inside the third shot (frames 9-14): its last two frames and the video are lost
     for k in (13, 14):
         (pts / f"frame_{k:06d}.npz").unlink()
