@@ -32,6 +32,7 @@ from test_video_cli import read_video
 W, H, FPS = 64, 48, 12
 SHOTS_A = (5, 4, 6, 5)  # three hard cuts
 SHOTS_B = (3, 4)
+LONG = 36  # frames per shot of the clip whose worker is killed mid-shot
 FAST = ["--size", "3", "-q"]
 
 
@@ -147,7 +148,8 @@ def test_sequential_batch_equals_single_renders(inputs, reference, tmp_path):
 
 def test_sequential_path_imports_no_dask(inputs, tmp_path):
     code = ("import sys; from lbganim.cli import main; "
-            f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4']); "
+            f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4', "
+            "'--frames', '4']); "
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')); "
             "print(rc, bad)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -228,7 +230,7 @@ def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
     from distributed import Client
 
     address, workers = cluster
-    inp = write_clip(tmp_path / "long.mp4", (30, 30), w=128, h=96, seed=3)
+    inp = write_clip(tmp_path / "long.mp4", (LONG, LONG), w=112, h=84, seed=3)
     ref, pts = tmp_path / "ref", tmp_path / "pts"
     assert main(["video", str(inp), "--points-dir", str(ref), *FAST]) == 0
     rc = []
@@ -246,8 +248,8 @@ def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
                     if not str(key).startswith("lbganim-shot-"):
                         continue
                     first = int(str(key).rsplit("-", 2)[1])
-                    done = [k for k in range(first, first + 30) if (pts / f"frame_{k:06d}.npz").exists()]
-                    if 2 <= len(done) <= 25 and pid_of.get(worker) in workers:
+                    done = [k for k in range(first, first + LONG) if (pts / f"frame_{k:06d}.npz").exists()]
+                    if 2 <= len(done) <= LONG - 5 and pid_of.get(worker) in workers:
                         before = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
                         p = workers.pop(pid_of[worker])
                         p.kill()
@@ -260,11 +262,11 @@ def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
     run.join(timeout=180)
     assert killed is not None, "no worker was caught in the middle of a shot"
     assert rc == [0]
-    assert_same_points(ref, pts, 60)
+    assert_same_points(ref, pts, 2 * LONG)
     # the frames finished before the kill were not rendered again
     after = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
     assert {k: after[k] for k in before} == before
-    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "long.mp4.out.mp4"))[0] == 60
+    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "long.mp4.out.mp4"))[0] == 2 * LONG
 
 
 # --------------------------------------------------------------------------------------------------
