@@ -226,8 +226,11 @@ def shot_finished(job: Job, shot: Shot) -> bool:
 
 
 def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=False,
-                retries=2) -> list[JobStats]:
+                retries=1) -> list[JobStats]:
     """Render every job's shots on the cluster behind ``client``, then assemble the videos.
+
+    ``retries``: re-runs of a task that raised (a shared folder's hiccup); a task whose worker
+    died is re-run by the scheduler anyway (Dask's ``allowed-failures``).
 
     Points directories must have been prepared (cleared, or checked for ``resume``) and
     the configs written by the caller.

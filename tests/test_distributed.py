@@ -62,7 +62,8 @@ def write_clip(path, lengths, w=W, h=H, seed=1):
 
 
 def outputs(d: Path, name="{name}"):
-    return ["-o", f"{d}/{name}.mp4", "-o", f"{d}/{name}_png/%06d.png", "-o", f"{d}/{name}_svg/%06d.svg"]
+    return ["-o", f"{d}/{name}.mp4", "-o", f"{d}/{name}_png/%06d.png", "-o", f"{d}/{name}_svg/%06d.svg",
+            "-o", f"{d}/{name}.gif"]
 
 
 @pytest.fixture(scope="module")
@@ -118,6 +119,8 @@ def assert_render_equal(reference: Path, got: Path, got_pts: Path, name: str, n:
     assert_same_files(reference / f"{name}_png", got / f"{name}_png", n)
     assert_same_files(reference / f"{name}_svg", got / f"{name}_svg", n)
     check_mp4(got / f"{name}.mp4", got_pts, n)
+    # a GIF cannot be joined from segments: it is encoded from the points, as sequentially
+    assert (got / f"{name}.gif").read_bytes() == (reference / f"{name}.gif").read_bytes()
     assert (got / f"{name}.config.toml").read_text() == (reference / f"{name}.config.toml").read_text()
 
 
@@ -128,14 +131,15 @@ def assert_render_equal(reference: Path, got: Path, got_pts: Path, name: str, n:
 def test_workers_batch_equals_sequential(inputs, reference, tmp_path, capsys):
     out, pts = tmp_path / "out", tmp_path / "pts"
     rc = main(["video", *map(str, inputs), "-o", f"{out}/", "-o", f"{out}/{{name}}_png/%06d.png",
-               "-o", f"{out}/{{name}}_svg/%06d.svg", "--points-dir", str(pts), "--workers", "2", "--size", "3"])
+               "-o", f"{out}/{{name}}_svg/%06d.svg", "-o", f"{out}/{{name}}.gif", "--points-dir", str(pts),
+               "--workers", "2", "--size", "3"])
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     assert_render_equal(reference, out, pts / "a", "a", sum(SHOTS_A))
     assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
     assert (pts / "a" / "config.toml").read_text() == (reference / "pts" / "a" / "config.toml").read_text()
     assert "in 4 shot(s)" in captured.out and "in 2 shot(s)" in captured.out
-    assert "joined without re-encoding" in captured.out
+    assert "joined without re-encoding, encoded from the points" in captured.out
     assert not list(out.glob(".*")) and not list(pts.glob("*/.work")), "work folders left behind"
 
 
@@ -215,6 +219,7 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     for k in (13, 14):
         (pts / f"frame_{k:06d}.npz").unlink()
     (out / "a.mp4").unlink()
+    (out / "a.gif").unlink()
     kept = {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz")}
     capsys.readouterr()
     assert main(args[:-1] + ["--resume"]) == 0
