@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from lbganim.animate import AnimateParams, Animator
+from lbganim.errors import LbganimError
 from lbganim.flow import make_flow
 from lbganim.params import DensityParams, StippleParams
 from lbganim.shots import (SHOT_STRIDE, THUMB_WIDTH, CutDetector, cut_score, detect_cuts, shots_from_cuts,
                            thumbnail)
-from lbganim.errors import LbganimError
 
 from naive import cut_score_reference
 from test_animate import make_clip, rotate, translate, zoom
