@@ -213,8 +213,9 @@ class AnimateParams(ParamGroup):
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
-    scene_cut: float = option(0.12, gt=0.0, hi=1.0,
-                              help="mean flow-compensated grey difference (0..1) that marks a scene cut")
+    scene_cut: float = option(0.04, gt=0.0, hi=1.0,
+                              help="cut score (0..1: mean grey change that motion of a thumbnail pixel "
+                                   "cannot explain, see lbganim.shots) that marks a scene cut")
     scene_cut_ratio: float = option(4.0, gt=1.0, hi=1000.0,
                                     help="... and how many times the recent median it must exceed")
 
