@@ -1,0 +1,139 @@
+"""Densities on a mesh: uniform, from the mean squared curvature (paper section 5), or given.
+
+Mean curvature comes from the cotangent Laplace-Beltrami operator: the mean curvature
+normal at a vertex is Delta x / 2 = (1 / 2A) sum_j (cot a_ij + cot b_ij)(x_j - x_i) / 2
+... with A its barycentric area; H = |Delta x| / 2. The operator is robust on irregular
+scanned meshes but noisy at the scale of the input's triangles, so the squared
+curvature is smoothed over a few rings before it becomes a density.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import LbganimError
+from .mesh import Mesh
+
+
+def _cot_laplacian(mesh: Mesh):
+    import scipy.sparse as sp
+
+    V, F = mesh.V, mesh.F
+    nv = len(V)
+    rows, cols, vals = [], [], []
+    for k in range(3):
+        i, j, o = F[:, (k + 1) % 3], F[:, (k + 2) % 3], F[:, k]
+        u = V[i] - V[o]
+        v = V[j] - V[o]
+        cross = np.linalg.norm(np.cross(u, v), axis=1)
+        cot = np.einsum("ij,ij->i", u, v) / np.maximum(cross, 1e-300)
+        rows += [i, j]
+        cols += [j, i]
+        vals += [0.5 * cot, 0.5 * cot]
+    W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(nv, nv))
+    return W - sp.diags(np.asarray(W.sum(axis=1)).ravel())
+
+
+def boundary_vertices(mesh: Mesh) -> np.ndarray:
+    t, k = np.nonzero(mesh.face_adj < 0)
+    return np.unique(np.concatenate([mesh.F[t, k], mesh.F[t, (k + 1) % 3]]))
+
+
+def mean_curvature(mesh: Mesh) -> np.ndarray:
+    """|H| per vertex (float64 (NV,)); boundary vertices take their interior neighbours' mean."""
+    L = _cot_laplacian(mesh)
+    area = np.maximum(mesh.vertex_areas(), 1e-300)
+    hn = (L @ mesh.V) / area[:, None]
+    H = 0.5 * np.linalg.norm(hn, axis=1)
+    b = boundary_vertices(mesh)
+    if len(b):
+        # the operator is one-sided on the boundary: borrow from the interior
+        inner = np.ones(len(H), bool)
+        inner[b] = False
+        A = _adjacency(mesh)
+        for _ in range(4):
+            s = A @ (H * inner)
+            c = A @ inner.astype(float)
+            fill = b[c[b] > 0]
+            H[fill] = s[fill] / c[fill]
+            inner[fill] = True
+            b = b[c[b] == 0]
+            if not len(b):
+                break
+        H[b] = 0.0
+    return H
+
+
+def _adjacency(mesh: Mesh):
+    import scipy.sparse as sp
+
+    F = mesh.F
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    A = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(len(mesh.V),) * 2)
+    A.data[:] = 1.0
+    return A
+
+
+def smooth(mesh: Mesh, values: np.ndarray, iterations: int) -> np.ndarray:
+    """Area-weighted averaging over the one-ring, ``iterations`` times."""
+    if iterations <= 0:
+        return values
+    import scipy.sparse as sp
+
+    A = _adjacency(mesh) + sp.eye(len(mesh.V))
+    area = mesh.vertex_areas()
+    Aw = A @ sp.diags(area)
+    norm = np.asarray(Aw.sum(axis=1)).ravel()
+    for _ in range(iterations):
+        values = (Aw @ values) / norm
+    return values
+
+
+def normalise(mesh: Mesh, rho: np.ndarray) -> np.ndarray:
+    """Scale so the area-weighted mean is 1 (then a cell of area A at mean density has mass A)."""
+    area = mesh.vertex_areas()
+    mean = float(rho @ area) / float(area.sum())
+    if not mean > 0:
+        raise LbganimError("the density is zero everywhere")
+    return rho / mean
+
+
+def curvature_density(mesh: Mesh, *, contrast: float = 1.0, floor: float = 0.05,
+                      smooth_rings: int = 3, ceiling: float = 0.0) -> np.ndarray:
+    """Density from the mean squared curvature H^2 (float64 (NV,), area-mean 1).
+
+    ``contrast`` raises the (smoothed, normalised) H^2 to that power: 1 puts points at
+    density H^2, so edges are about 1 / |H| long; 0.5 halves the contrast. ``floor`` is
+    the least density, relative to the mean, so flat areas still get points; a positive
+    ``ceiling`` caps the density, relative to the mean.
+    """
+    H = mean_curvature(mesh)
+    h2 = smooth(mesh, H * H, smooth_rings)
+    if not np.any(h2 > 0):
+        return np.ones(len(mesh.V))
+    rho = normalise(mesh, h2) ** contrast
+    rho = normalise(mesh, rho)
+    if ceiling > 0:
+        rho = np.minimum(rho, ceiling)
+    rho = np.maximum(rho, floor)
+    return normalise(mesh, rho)
+
+
+def load_vertex_values(path, n_vertices=None) -> np.ndarray:
+    """Per-vertex density values from a .npy file or a text file (one number per line)."""
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.exists():
+        raise LbganimError(f"density file not found: {p}")
+    try:
+        v = np.load(p) if p.suffix.lower() == ".npy" else np.loadtxt(p, ndmin=1)
+    except (ValueError, OSError) as e:
+        raise LbganimError(f"cannot read density file {p}: {e}") from None
+    v = np.asarray(v, dtype=np.float64).ravel()
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise LbganimError(f"density file {p} must hold finite values >= 0")
+    if n_vertices is not None and len(v) != n_vertices:
+        raise LbganimError(f"density file {p} has {len(v)} values for {n_vertices} vertices")
+    return v
