@@ -7,6 +7,7 @@ import sys
 from ..errors import LbganimError
 
 COMMANDS = ("image", "video", "mandelbrot", "metrics", "analyze", "bench")
+COMMANDS += ("surface", "meshq")  # triangle meshes (the 'surface' extra)
 
 
 def _load(name):

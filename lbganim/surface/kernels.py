@@ -40,6 +40,15 @@ def _clip_cell(i, seeds, nbr, V, F, FA, rho, wgt, stamp, queue, poly, tmp, lab, 
     for c in range(N_SSTATS):
         stats[i, c] = 0.0
     nt = 0
+    # coincident seeds: the lowest index owns the cell, the others are empty
+    for q in range(k_n):
+        j = nbr[i, q]
+        if j < 0:
+            break
+        if seeds[j, 0] != px or seeds[j, 1] != py or seeds[j, 2] != pz:
+            break
+        if j < i:
+            return 0
     head = 0
     tail = 0
     queue[tail] = tri_face[i, 0]  # start face (the face that holds the seed)
@@ -68,6 +77,8 @@ def _clip_cell(i, seeds, nbr, V, F, FA, rho, wgt, stamp, queue, poly, tmp, lab, 
             dy = seeds[j, 1] - py
             dz = seeds[j, 2] - pz
             d2 = dx * dx + dy * dy + dz * dz
+            if d2 == 0.0:
+                continue  # a coincident seed of higher index: this cell owns the place
             r2 = 0.0
             for a in range(m):
                 r2 = max(r2, poly[a, 0] ** 2 + poly[a, 1] ** 2 + poly[a, 2] ** 2)

@@ -208,7 +208,7 @@ def write_mesh(path, V, F):
     ext = Path(path).suffix.lower()
     m = trimesh.Trimesh(np.asarray(V, np.float64), np.asarray(F, np.int64), process=False)
     with atomic_path(path) as tmp:
-        data = trimesh.exchange.export.export_mesh(m, file_type=ext[1:])
+        data = m.export(file_type=ext[1:])
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8"))
 
 

@@ -1,0 +1,84 @@
+"""From an input (mesh file or height map) to sampled points and the remesh, in one call."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import LbganimError
+from . import density as D
+from . import mesh as M
+from .params import SurfaceParams
+from .remesh import mesh_report, restricted_delaunay
+from .sampler import SurfaceResult, SurfaceSampler
+
+#: vertex limit of a height field (one vertex per pixel)
+MAX_HEIGHT_FIELD = 4_000_000
+
+
+@dataclass
+class SurfaceOutput:
+    """The remesh (V float64 (N, 3), F int64 (M, 3)), its points and the input."""
+
+    V: np.ndarray
+    F: np.ndarray
+    points: SurfaceResult
+    mesh: M.Mesh
+    rho: np.ndarray
+    report: dict = field(default_factory=dict)
+    repaired: dict = field(default_factory=dict)
+
+
+def load_input(path=None, *, height_field=None, height=None):
+    """A Mesh from a mesh file, or from a height map image (``height``: the height of white,
+    in pixels). Returns the mesh and what was repaired."""
+    if height_field is not None:
+        from .. import density as ID
+
+        if height is None or not height > 0:
+            raise LbganimError("a height field needs --height H > 0 (the height of white, in pixels)")
+        grey = ID.to_grey(ID.read_image(height_field))
+        if grey.size > MAX_HEIGHT_FIELD:
+            raise LbganimError(f"height map {height_field} has {grey.size} pixels "
+                               f"(at most {MAX_HEIGHT_FIELD:,}): resize it")
+        return M.height_field(grey, float(height)), {}
+    if path is None:
+        raise LbganimError("give a mesh file or --height-field IMAGE")
+    mesh, fixed, _ = M.read_mesh(path)
+    return mesh, fixed
+
+
+def make_density(mesh: M.Mesh, params: SurfaceParams) -> np.ndarray:
+    """The per-vertex density named by ``params.density`` (area-mean 1)."""
+    if params.density == "uniform":
+        return np.ones(len(mesh.V))
+    if params.density == "curvature":
+        return D.curvature_density(mesh, contrast=params.contrast, floor=params.floor,
+                                   smooth_rings=params.smooth, ceiling=params.ceiling)
+    v = D.load_vertex_values(params.density, len(mesh.V))
+    return D.normalise(mesh, np.maximum(v, params.floor * max(float(v.max()), 1e-300)))
+
+
+def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None,
+           callback=None) -> SurfaceOutput:
+    """LBG sampling of ``mesh`` and its restricted Delaunay remesh."""
+    rho = make_density(mesh, params) if rho is None else rho
+    st = SurfaceSampler(mesh, rho, params)
+    res = st.run(callback=callback)
+    F = restricted_delaunay(res.xyz, res.cells, mesh)
+    if len(F) == 0:
+        raise LbganimError("the points are too few to form a mesh: ask for more points")
+    rep = mesh_report(F, len(res))
+    return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)
+
+
+def save_points(path, res: SurfaceResult):
+    """The surface points file (NPZ): ``xyz`` float64 (N, 3), ``id`` int64 (N,), ``face``
+    int64 (N,) the input face holding each point, ``mass_ratio`` float64 (N,) each final
+    cell's mass over the target mass, ``target`` (scalar)."""
+    from ..io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, xyz=res.xyz, id=res.id, face=res.face,
+                     mass_ratio=res.cells.mass / res.target, target=np.float64(res.target))

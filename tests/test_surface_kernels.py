@@ -1,0 +1,160 @@
+"""Restricted Voronoi cells and closest points against brute-force references."""
+import numpy as np
+import pytest
+
+pytest.importorskip("scipy")
+pytest.importorskip("trimesh")
+
+from lbganim.surface import kernels as K  # noqa: E402
+from lbganim.surface import mesh as M  # noqa: E402
+from lbganim.surface.params import SurfaceParams  # noqa: E402
+from lbganim.surface.remesh import restricted_delaunay  # noqa: E402
+from lbganim.surface.sampler import SurfaceSampler  # noqa: E402
+
+
+def plane(n=12, size=1.0):
+    """An n x n grid of squares over [0, size]^2 at z = 0, two triangles each."""
+    g = np.linspace(0.0, size, n + 1)
+    xx, yy = np.meshgrid(g, g)
+    V = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    return M.build(V, np.concatenate([np.column_stack([a, b, c]), np.column_stack([b, d, c])]))
+
+
+def cells_of(mesh, pts, rho=None):
+    st = SurfaceSampler(mesh, np.ones(len(mesh.V)) if rho is None else rho)
+    st.set_points(pts)
+    return st, st.compute_cells()
+
+
+def bruteforce_cells(mesh, seeds, rho, sub=40):
+    """Area, mass and mass centroid of each seed's restricted cell from sub^2/2 barycentric
+    samples per triangle, each labelled with its nearest seed."""
+    i, j = np.meshgrid(np.arange(sub), np.arange(sub), indexing="ij")
+    up, down = i + j <= sub - 1, i + j <= sub - 2
+    # the centroids of the sub^2 equal sub-triangles (upward and downward)
+    u = np.r_[i[up] + 1.0 / 3.0, i[down] + 2.0 / 3.0] / sub
+    v = np.r_[j[up] + 1.0 / 3.0, j[down] + 2.0 / 3.0] / sub
+    area = np.zeros(len(seeds))
+    mass = np.zeros(len(seeds))
+    mx = np.zeros((len(seeds), 3))
+    V, F = mesh.V, mesh.F
+    fa = mesh.face_areas()
+    for t in range(len(F)):
+        a, b, c = V[F[t]]
+        P = a + u[:, None] * (b - a) + v[:, None] * (c - a)
+        r = rho[F[t, 0]] + u * (rho[F[t, 1]] - rho[F[t, 0]]) + v * (rho[F[t, 2]] - rho[F[t, 0]])
+        lab = np.argmin(((P[:, None, :] - seeds[None]) ** 2).sum(-1), axis=1)
+        w = fa[t] / len(u)
+        np.add.at(area, lab, w)
+        np.add.at(mass, lab, w * r)
+        np.add.at(mx, lab, (w * r)[:, None] * P)
+    return area, mass, mx / mass[:, None]
+
+
+def surface_points(mesh, n, rng):
+    st = SurfaceSampler(mesh, np.ones(len(mesh.V)), SurfaceParams(seed=int(rng.integers(1000))))
+    st.init_random(n)
+    return st.xyz
+
+
+def test_cells_match_bruteforce_on_a_sphere(rng):
+    mesh = M.icosphere(2)
+    rho = 0.5 + rng.random(len(mesh.V))
+    # centroids weight rho^2 by default; the reference weights rho
+    st = SurfaceSampler(mesh, rho, SurfaceParams(centroid_exponent=1.0))
+    st.set_points(surface_points(mesh, 40, rng))
+    c = st.compute_cells()
+    area, mass, cen = bruteforce_cells(mesh, st.xyz, rho)
+    # the sampling converges as 1/sub^2: 2e-3 of a mean cell at sub=40 (1e-2 at sub=20)
+    tol = 2e-3 * mesh.area() / 40
+    np.testing.assert_allclose(c.area, area, rtol=0, atol=tol)
+    np.testing.assert_allclose(c.mass, mass, rtol=0, atol=tol)
+    got = st.xyz + c.stats[:, K.S_WX:K.S_WZ + 1] / c.stats[:, [K.S_WGT]]
+    assert np.abs(got - cen).max() < 2e-3
+
+
+def test_coincident_points_share_nothing(rng):
+    mesh = M.icosphere(2)
+    pts = surface_points(mesh, 30, rng)
+    pts = np.vstack([pts, pts[:3]])
+    st, c = cells_of(mesh, pts)
+    assert np.all(c.area[30:] == 0) and np.all(c.area[:30] > 0)
+    assert c.area.sum() == pytest.approx(mesh.area(), rel=1e-9)
+
+
+def test_cell_integrals_add_up_to_the_surface(rng):
+    mesh = M.torus(32, 16)
+    rho = 0.2 + rng.random(len(mesh.V))
+    st, c = cells_of(mesh, mesh.V[rng.choice(len(mesh.V), 120, replace=False)], rho)
+    assert c.area.sum() == pytest.approx(mesh.area(), rel=1e-9)
+    # rho is linear on each face: its integral is area times the corner mean
+    exact = float((mesh.face_areas() * rho[mesh.F].mean(1)).sum())
+    assert c.mass.sum() == pytest.approx(exact, rel=1e-9)
+
+
+def test_cells_do_not_depend_on_the_work_split(rng):
+    from scipy.spatial import cKDTree
+
+    mesh = M.icosphere(3)
+    st, c = cells_of(mesh, surface_points(mesh, 200, rng))
+    n = len(st.xyz)
+    _, nbr = cKDTree(st.xyz).query(st.xyz, k=25)
+    nbr = np.ascontiguousarray(nbr[:, 1:])
+    runs = []
+    for chunks in (1, 7):
+        out = (np.zeros_like(c.stats), np.zeros_like(c.triples), c.faces.copy(), np.zeros_like(c.n_triples))
+        K.rvd(st.xyz, nbr, mesh.V, mesh.F, mesh.face_adj, st.rho, st.wgt,
+              np.arange(n, dtype=np.int64), chunks, *out)
+        runs.append(out)
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
+    # cells the security radius closed within 24 neighbours equal those with more
+    done = runs[0][0][:, K.S_OPEN] == 0
+    assert done.mean() > 0.8
+    np.testing.assert_allclose(runs[0][0][done, K.S_AREA], c.area[done], rtol=1e-12)
+
+
+def test_dual_of_planar_cells_is_the_delaunay_triangulation(rng):
+    from scipy.spatial import Delaunay
+
+    mesh = plane(10)
+    pts = np.column_stack([0.05 + 0.9 * rng.random((60, 2)), np.zeros(60)])
+    st, c = cells_of(mesh, pts)
+    T = restricted_delaunay(st.xyz, c, mesh)
+    got = {tuple(sorted(t)) for t in T}
+    tri = Delaunay(st.xyz[:, :2]).simplices
+    # restricted to the square, only Delaunay triangles whose circumcentre lies inside remain
+    A, B, C = (st.xyz[tri[:, k], :2] for k in range(3))
+    d = 2 * (A[:, 0] * (B[:, 1] - C[:, 1]) + B[:, 0] * (C[:, 1] - A[:, 1]) + C[:, 0] * (A[:, 1] - B[:, 1]))
+    a2, b2, c2 = (np.sum(X * X, 1) for X in (A, B, C))
+    ux = (a2 * (B[:, 1] - C[:, 1]) + b2 * (C[:, 1] - A[:, 1]) + c2 * (A[:, 1] - B[:, 1])) / d
+    uy = (a2 * (C[:, 0] - B[:, 0]) + b2 * (A[:, 0] - C[:, 0]) + c2 * (B[:, 0] - A[:, 0])) / d
+    inside = (ux > 0) & (ux < 1) & (uy > 0) & (uy < 1)
+    want = {tuple(sorted(t)) for t in tri[inside]}
+    assert got == want
+    # counter-clockwise seen from +z, like the input
+    n = np.cross(st.xyz[T[:, 1]] - st.xyz[T[:, 0]], st.xyz[T[:, 2]] - st.xyz[T[:, 0]])
+    assert np.all(n[:, 2] > 0)
+
+
+def test_closest_points_match_all_faces(rng):
+    mesh = M.icosphere(2)
+    P = rng.normal(size=(300, 3))
+    P *= (0.7 + 0.6 * rng.random((300, 1))) / np.linalg.norm(P, axis=1, keepdims=True)
+    st = SurfaceSampler(mesh, np.ones(len(mesh.V)))
+    q, face = st.project(P)
+    # brute force: every face, densely sampled, is at least as far as the found point
+    d = np.linalg.norm(q - P, axis=1)
+    allfaces = np.tile(np.arange(len(mesh.F)), (len(P), 1))
+    out = np.empty_like(P)
+    f2 = np.empty(len(P), np.int64)
+    d2 = np.empty(len(P))
+    cand = mesh.F[allfaces[:, ::1]].reshape(len(P), -1)
+    K.closest_points(P, np.ascontiguousarray(cand), mesh.V, mesh.F, mesh.vf_start, mesh.vf_face, out, f2, d2)
+    np.testing.assert_allclose(d, np.sqrt(d2), atol=1e-12)
+    # the found point lies on its face
+    a, b, c = (mesh.V[mesh.F[face, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    assert np.abs(np.einsum("ij,ij->i", q - a, n)).max() < 1e-9
