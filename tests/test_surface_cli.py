@@ -1,0 +1,99 @@
+"""``lbganim surface`` and ``lbganim meshq`` end to end, and their one-line errors."""
+import numpy as np
+import pytest
+
+pytest.importorskip("scipy")
+trimesh = pytest.importorskip("trimesh")
+
+from lbganim.cli import main  # noqa: E402
+from lbganim.surface import mesh as M  # noqa: E402
+
+
+def write_off(path, V, F):
+    lines = ["OFF", f"{len(V)} {len(F)} 0"] + [f"{x:.9g} {y:.9g} {z:.9g}" for x, y, z in V]
+    lines += [f"3 {a} {b} {c}" for a, b, c in F]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def sphere_off(tmp_path):
+    m = M.icosphere(3)
+    return write_off(tmp_path / "sphere.off", m.V, m.F)
+
+
+def test_surface_writes_mesh_points_preview_and_config(tmp_path, sphere_off, capsys):
+    out = tmp_path / "out" / "remesh.ply"
+    rc = main(["surface", str(sphere_off), "-o", str(out), "-o", str(tmp_path / "p.npz"),
+               "-o", str(tmp_path / "view.png"), "--points", "150", "--preview-size", "96"])
+    assert rc == 0
+    m = trimesh.load(out, process=False)
+    assert len(m.vertices) == 150 and m.is_watertight and m.euler_number == 2
+    d = np.load(tmp_path / "p.npz")
+    np.testing.assert_allclose(d["xyz"], m.vertices, atol=1e-6)
+    assert d["id"].dtype == np.int64 and len(np.unique(d["id"])) == 150
+    assert np.abs(np.linalg.norm(d["xyz"], axis=1) - 1).max() < 0.02  # on the sphere
+    import imageio.v3 as iio
+
+    img = iio.imread(tmp_path / "view.png")
+    assert img.shape == (96, 192, 3) and img.min() < 100  # something drawn on white
+    cfg = (tmp_path / "out" / "remesh.config.toml").read_text()
+    assert "points = 150" in cfg
+    text = capsys.readouterr().out
+    assert "150 points" in text and "Q_avg" in text
+    # meshq reads it back and measures it against the input
+    assert main(["meshq", str(out), "--reference", str(sphere_off), "--json", "--samples", "2000"]) == 0
+    import json
+
+    row = json.loads(capsys.readouterr().out)[str(out)]
+    assert row["vertices"] == 150 and 0.8 < row["Q_avg"] <= 1.0 and row["hausdorff_pct"] < 3.0
+
+
+def test_height_field_cli(tmp_path):
+    import imageio.v3 as iio
+
+    yy, xx = np.mgrid[0:48, 0:48] + 0.5
+    g = np.exp(-((xx - 24) ** 2 + (yy - 24) ** 2) / 50.0)
+    iio.imwrite(tmp_path / "h.png", (255 * g).astype(np.uint8))
+    out = tmp_path / "h.obj"
+    assert main(["surface", "--height-field", str(tmp_path / "h.png"), "--height", "12",
+                 "--edge-length", "4", "-o", str(out), "-q"]) == 0
+    m = trimesh.load(out, process=False)
+    assert 50 < len(m.vertices) < 400
+    assert m.bounds[1, 2] == pytest.approx(12.0 * 254 / 255, abs=1.0)
+
+
+def bad(tmp_path, capsys, *args):
+    rc = main(["surface", *args, "-o", str(tmp_path / "o.ply"), "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err and err.count("\n") == 1 and err.startswith("lbganim surface: error:")
+    return err
+
+
+def test_bad_inputs_get_one_line(tmp_path, capsys, sphere_off):
+    (tmp_path / "junk.ply").write_bytes(b"ply\nformat nonsense\n\x00\x01")
+    assert "cannot read mesh" in bad(tmp_path, capsys, str(tmp_path / "junk.ply"))
+    assert "not found" in bad(tmp_path, capsys, str(tmp_path / "missing.off"))
+    write_off(tmp_path / "nofaces.off", np.eye(3), np.zeros((0, 3), int))
+    assert "no triangles" in bad(tmp_path, capsys, str(tmp_path / "nofaces.off"))
+    # three triangles on one edge
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]], float)
+    write_off(tmp_path / "fin.off", V, np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]]))
+    assert "not manifold" in bad(tmp_path, capsys, str(tmp_path / "fin.off"))
+    # only degenerate triangles: nothing left after the repair
+    write_off(tmp_path / "flat.off", V, np.array([[0, 1, 1], [0, 0, 2]]))
+    assert "triangles" in bad(tmp_path, capsys, str(tmp_path / "flat.off"))
+    assert "surface.points" in bad(tmp_path, capsys, str(sphere_off), "--points", "0")
+    assert "not found" in bad(tmp_path, capsys, "--height-field", str(tmp_path / "nope.png"), "--height", "5")
+    assert "--height" in bad(tmp_path, capsys, "--height-field", str(tmp_path / "junk.ply"))
+    assert "mesh file" in bad(tmp_path, capsys)
+    assert "unknown output type" in bad(tmp_path, capsys, str(sphere_off), "-o", str(tmp_path / "x.gif"))
+    assert "not both" in bad(tmp_path, capsys, str(sphere_off), "--points", "10", "--edge-length", "0.1")
+
+
+def test_meshq_bad_input(tmp_path, capsys):
+    (tmp_path / "junk.stl").write_bytes(b"\x00" * 10)
+    assert main(["meshq", str(tmp_path / "junk.stl")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lbganim meshq: error:") and err.count("\n") == 1
