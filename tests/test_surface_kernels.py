@@ -158,3 +158,17 @@ def test_closest_points_match_all_faces(rng):
     a, b, c = (mesh.V[mesh.F[face, k]] for k in range(3))
     n = np.cross(b - a, c - a)
     assert np.abs(np.einsum("ij,ij->i", q - a, n)).max() < 1e-9
+
+
+def test_delaunay_flip_replaces_a_flat_pair():
+    from lbganim.surface.remesh import delaunay_flips
+
+    V = np.array([[0, 0, 0], [2, 0, 0], [1, 0.2, 0], [1, -0.2, 0]], float)
+    F = np.array([[0, 1, 2], [1, 0, 3]])  # both 157-degree angles face the shared edge
+    F2 = delaunay_flips(V, F)
+    assert {tuple(sorted(t)) for t in F2} == {(0, 2, 3), (1, 2, 3)}
+    n = np.cross(V[F2[:, 1]] - V[F2[:, 0]], V[F2[:, 2]] - V[F2[:, 0]])
+    assert np.all(n[:, 2] > 0)
+    # a crease is left alone: the same pair folded by 90 degrees
+    V[3] = [1, 0, -0.2]
+    np.testing.assert_array_equal(delaunay_flips(V, F), F)

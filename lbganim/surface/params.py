@@ -49,9 +49,9 @@ class SurfaceParams(P.ParamGroup):
     refine_upper: float = P.option(1.15, gt=0.0, help="T_u of the refine iterations")
     refine_fraction: float = P.option(0.5, gt=0.0, hi=1.0,
                                       help="share of the refine's split/remove candidates that change")
-    relax_iterations: int = P.option(12, lo=0, hi=10_000,
+    relax_iterations: int = P.option(20, lo=0, hi=10_000,
                                      help="final Lloyd iterations (move to centroids only): triangle quality")
-    boundary_snap: float = P.option(0.3, lo=0.0,
+    boundary_snap: float = P.option(0.1, lo=0.0,
                                     help="on an open mesh, relaxation moves a point onto the boundary "
                                          "when its cell's boundary length exceeds this times sqrt(cell area)")
     seed: int = P.option(0, lo=0, hi=2**63 - 1, help="random seed (initial points, split jitter)")

@@ -9,7 +9,7 @@ from ..errors import LbganimError
 from . import density as D
 from . import mesh as M
 from .params import SurfaceParams
-from .remesh import mesh_report, restricted_delaunay
+from .remesh import delaunay_flips, mesh_report, restricted_delaunay
 from .sampler import SurfaceResult, SurfaceSampler
 
 #: vertex limit of a height field (one vertex per pixel)
@@ -68,6 +68,7 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None,
     F = restricted_delaunay(res.xyz, res.cells, mesh)
     if len(F) == 0:
         raise LbganimError("the points are too few to form a mesh: ask for more points")
+    F = delaunay_flips(res.xyz, F)
     rep = mesh_report(F, len(res))
     return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)
 

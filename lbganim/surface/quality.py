@@ -122,3 +122,33 @@ def format_table(rows: dict[str, dict]) -> str:
                 cells.append(f"{v:>10.2f}")
         lines.append(f"{name:<{width}}  " + "  ".join(cells))
     return "\n".join(lines)
+
+
+def density_at(mesh, P, faces, rho):
+    """The per-vertex density interpolated linearly at points P lying on ``faces``."""
+    a, b, c = (mesh.V[mesh.F[faces, k]] for k in range(3))
+    v0, v1, v2 = b - a, c - a, P - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", v2, v0)
+    d21 = np.einsum("ij,ij->i", v2, v1)
+    den = np.maximum(d00 * d11 - d01 * d01, 1e-300)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    r = rho[mesh.F[faces]]
+    return (1 - v - w) * r[:, 0] + v * r[:, 1] + w * r[:, 2]
+
+
+def density_correlation(out) -> dict:
+    """How well the point density follows the target: per point, the local density
+    1 / (its cell's area) against the target density rho(p) / (target mass). Returns the
+    Pearson correlation of their logarithms and the median and 5-95 % range of their ratio."""
+    res = out.points
+    local = 1.0 / np.maximum(res.cells.area, 1e-300)
+    want = density_at(out.mesh, res.xyz, res.face, out.rho) / res.target
+    ok = (res.cells.area > 0) & (want > 0)
+    ratio = local[ok] / want[ok]
+    return {"correlation": float(np.corrcoef(np.log(local[ok]), np.log(want[ok]))[0, 1]),
+            "ratio_median": float(np.median(ratio)),
+            "ratio_p05": float(np.percentile(ratio, 5)), "ratio_p95": float(np.percentile(ratio, 95))}

@@ -91,3 +91,72 @@ def mesh_report(T, n_points=None):
 def degenerate(xyz, T, tol=1e-12):
     a = triangle_areas(xyz, T)
     return a <= tol * float(np.ptp(xyz, axis=0).max()) ** 2
+
+
+def _angle_at(P, A, B):
+    """Angle at P in triangle (P, A, B), radians (rows)."""
+    u = A - P
+    v = B - P
+    c = np.einsum("ij,ij->i", u, v) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def delaunay_flips(V, F, rounds=4, max_turn_deg=15.0):
+    """Flip edges whose opposite angles add up to more than 180 degrees (the Delaunay
+    criterion in each triangle's own plane), where the old pair is flat within
+    ``max_turn_deg``, the two new triangles stay within it of the pair's normal and the new
+    edge does not exist yet.
+
+    Where four cells meet almost at one point the dual's choice of diagonal is decided by
+    rounding and curvature; the flip picks the better one. Returns a new F.
+    """
+    F = F.copy()
+    cos_turn = np.cos(np.radians(max_turn_deg))
+    for _ in range(rounds):
+        a = F.ravel()
+        b = F[:, [1, 2, 0]].ravel()
+        opp = F[:, [2, 0, 1]].ravel()
+        n = int(F.max()) + 1
+        key = np.minimum(a, b) * n + np.maximum(a, b)
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        pair = np.flatnonzero(ks[1:] == ks[:-1])
+        if not len(pair):
+            break
+        e1, e2 = order[pair], order[pair + 1]
+        ang = _angle_at(V[opp[e1]], V[a[e1]], V[b[e1]]) + _angle_at(V[opp[e2]], V[a[e2]], V[b[e2]])
+        cand = np.flatnonzero(ang > np.pi + 1e-9)
+        if not len(cand):
+            break
+        cand = cand[np.argsort(-ang[cand], kind="stable")]
+        edges = set(key.tolist())
+        touched = np.zeros(len(F), bool)
+        flipped = 0
+        for k in cand:
+            h1, h2 = e1[k], e2[k]
+            f1, f2 = h1 // 3, h2 // 3
+            if touched[f1] or touched[f2]:
+                continue
+            u, v, c, d = a[h1], b[h1], opp[h1], opp[h2]
+            if c == d or min(c, d) * n + max(c, d) in edges:
+                continue
+            o1 = np.cross(V[v] - V[u], V[c] - V[u])
+            o2 = np.cross(V[u] - V[v], V[d] - V[v])
+            if o1 @ o2 < cos_turn * np.linalg.norm(o1) * np.linalg.norm(o2):
+                continue  # a crease: keep its edge
+            old = o1 + o2
+            old /= max(np.linalg.norm(old), 1e-300)
+            n1 = np.cross(V[d] - V[u], V[c] - V[u])
+            n2 = np.cross(V[v] - V[d], V[c] - V[d])
+            l1, l2 = np.linalg.norm(n1), np.linalg.norm(n2)
+            if l1 <= 0 or l2 <= 0 or n1 @ old < cos_turn * l1 or n2 @ old < cos_turn * l2:
+                continue
+            F[f1] = (u, d, c)
+            F[f2] = (d, v, c)
+            touched[f1] = touched[f2] = True
+            edges.discard(min(u, v) * n + max(u, v))
+            edges.add(min(c, d) * n + max(c, d))
+            flipped += 1
+        if not flipped:
+            break
+    return F

@@ -132,7 +132,7 @@ class SurfaceSampler:
 
     def project(self, P):
         """Closest points on the mesh (float64 (M, 3)) and their faces."""
-        k = min(8, len(self.mesh.V))
+        k = min(6, len(self.mesh.V))
         _, cand = self.vtree.query(P, k=k)
         cand = np.ascontiguousarray(np.asarray(cand).reshape(len(P), k), dtype=np.int64)
         out = np.empty_like(P)
