@@ -61,7 +61,34 @@ def mean_curvature(mesh: Mesh) -> np.ndarray:
             if not len(b):
                 break
         H[b] = 0.0
+        H = np.maximum(H, boundary_curvature(mesh))
     return H
+
+
+def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
+    """Curvature of the boundary polylines at their vertices, 0 elsewhere: the turning
+    angle between the chords to the vertices ``reach`` steps back and ahead, over the
+    mean chord length (a scanner's jagged boundary is noisy edge by edge). A curved
+    boundary needs points as much as a curved surface does, or the remesh's boundary
+    chords cut its corners."""
+    t, k = np.nonzero(mesh.face_adj < 0)
+    a, b = mesh.F[t, k], mesh.F[t, (k + 1) % 3]
+    nxt = np.full(len(mesh.V), -1, np.int64)
+    nxt[a] = b  # boundary edges run a -> b; a manifold boundary vertex has one of each
+    prv = np.full(len(mesh.V), -1, np.int64)
+    prv[b] = a
+    v = a[(nxt[a] >= 0) & (prv[a] >= 0)]
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+    e1 = mesh.V[v] - mesh.V[p]
+    e2 = mesh.V[q] - mesh.V[v]
+    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    c = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
+    out = np.zeros(len(mesh.V))
+    out[v] = np.arccos(np.clip(c, -1, 1)) / np.maximum(0.5 * (l1 + l2), 1e-300)
+    return out
 
 
 def _adjacency(mesh: Mesh):

@@ -9,7 +9,7 @@ from ..errors import LbganimError
 from . import density as D
 from . import mesh as M
 from .params import SurfaceParams
-from .remesh import delaunay_flips, mesh_report, restricted_delaunay
+from .remesh import delaunay_flips, mesh_report, restricted_delaunay, smooth_obtuse
 from .sampler import SurfaceResult, SurfaceSampler
 
 #: vertex limit of a height field (one vertex per pixel)
@@ -69,6 +69,12 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None,
     if len(F) == 0:
         raise LbganimError("the points are too few to form a mesh: ask for more points")
     F = delaunay_flips(res.xyz, F)
+    V = smooth_obtuse(res.xyz, F, lambda P: st.project(P)[0])
+    moved = np.flatnonzero(np.any(V != res.xyz, axis=1))
+    if len(moved):
+        # the points file holds the remesh's vertices: the few moved points follow
+        V[moved], res.face[moved] = st.project(V[moved])
+        res.xyz[moved] = V[moved]
     rep = mesh_report(F, len(res))
     return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)
 

@@ -160,3 +160,46 @@ def delaunay_flips(V, F, rounds=4, max_turn_deg=15.0):
         if not flipped:
             break
     return F
+
+
+def smooth_obtuse(V, F, project, passes=3, obtuse_deg=120.0):
+    """Move each interior vertex at an angle wider than ``obtuse_deg`` to the mean of its
+    one-ring, back on the surface (``project`` maps (M, 3) points onto the input).
+
+    The dual of a relaxed cell set still has a few vertices squeezed towards an edge of
+    their ring (a four-sided cell beside a density gradient); the one-ring mean opens the
+    angle. A move that would turn a triangle over (against its normal before) is undone.
+    Returns new vertex positions.
+    """
+    V = V.copy()
+    nv = len(V)
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    key = lo * nv + hi
+    u, cnt = np.unique(key, return_counts=True)
+    boundary = np.zeros(nv, bool)
+    boundary[(u[cnt == 1] // nv)] = True
+    boundary[(u[cnt == 1] % nv)] = True
+    e = np.unique(np.column_stack([lo, hi]), axis=0)
+    deg = np.bincount(e.ravel(), minlength=nv)
+    for _ in range(passes):
+        ang = np.stack([_angle_at(V[F[:, k]], V[F[:, (k + 1) % 3]], V[F[:, (k + 2) % 3]])
+                        for k in range(3)], axis=1)
+        bad = np.unique(F[np.degrees(ang) > obtuse_deg])
+        bad = bad[~boundary[bad]]
+        if not len(bad):
+            break
+        s = np.zeros((nv, 3))
+        np.add.at(s, e[:, 0], V[e[:, 1]])
+        np.add.at(s, e[:, 1], V[e[:, 0]])
+        mean = s[bad] / np.maximum(deg[bad], 1)[:, None]
+        before = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        old = V[bad].copy()
+        V[bad] = project(mean)
+        after = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        turned = np.einsum("ij,ij->i", before, after) <= 0
+        if turned.any():
+            undo = np.isin(bad, F[turned])
+            V[bad[undo]] = old[undo]
+    return V
