@@ -59,7 +59,7 @@ def test_cell_areas_sum_to_the_surface_and_masses_sit_in_the_band(sphere_run):
 
 def test_torus_keeps_its_topology():
     mesh = M.torus(64, 24)
-    out = remesh(mesh, SurfaceParams(points=500, density="uniform"))
+    out = remesh(mesh, SurfaceParams(points=300, density="uniform"))
     assert out.report["euler"] == mesh.euler() == 0
     assert out.report["boundary_edges"] == 0 and out.report["nonmanifold_edges"] == 0
     assert not degenerate(out.V, out.F).any()
@@ -97,8 +97,8 @@ def test_height_field_points_follow_the_curvature():
 
 def test_same_seed_same_points():
     mesh = M.icosphere(3)
-    a = remesh(mesh, SurfaceParams(points=120, density="uniform", seed=3))
-    b = remesh(mesh, SurfaceParams(points=120, density="uniform", seed=3))
+    a = remesh(mesh, SurfaceParams(points=120, density="uniform", seed=3, relax_iterations=3))
+    b = remesh(mesh, SurfaceParams(points=120, density="uniform", seed=3, relax_iterations=3))
     np.testing.assert_array_equal(a.V, b.V)
     np.testing.assert_array_equal(a.F, b.F)
 

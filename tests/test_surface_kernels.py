@@ -36,20 +36,18 @@ def bruteforce_cells(mesh, seeds, rho, sub=40):
     # the centroids of the sub^2 equal sub-triangles (upward and downward)
     u = np.r_[i[up] + 1.0 / 3.0, i[down] + 2.0 / 3.0] / sub
     v = np.r_[j[up] + 1.0 / 3.0, j[down] + 2.0 / 3.0] / sub
-    area = np.zeros(len(seeds))
-    mass = np.zeros(len(seeds))
-    mx = np.zeros((len(seeds), 3))
     V, F = mesh.V, mesh.F
-    fa = mesh.face_areas()
-    for t in range(len(F)):
-        a, b, c = V[F[t]]
-        P = a + u[:, None] * (b - a) + v[:, None] * (c - a)
-        r = rho[F[t, 0]] + u * (rho[F[t, 1]] - rho[F[t, 0]]) + v * (rho[F[t, 2]] - rho[F[t, 0]])
-        lab = np.argmin(((P[:, None, :] - seeds[None]) ** 2).sum(-1), axis=1)
-        w = fa[t] / len(u)
-        np.add.at(area, lab, w)
-        np.add.at(mass, lab, w * r)
-        np.add.at(mx, lab, (w * r)[:, None] * P)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    P = a[:, None] + u[None, :, None] * (b - a)[:, None] + v[None, :, None] * (c - a)[:, None]
+    r0, r1, r2 = rho[F[:, 0]][:, None], rho[F[:, 1]][:, None], rho[F[:, 2]][:, None]
+    r = (r0 + u * (r1 - r0) + v * (r2 - r0)).ravel()
+    w = np.repeat(mesh.face_areas() / len(u), len(u))
+    P = P.reshape(-1, 3)
+    lab = np.argmin(((P[:, None, :] - seeds[None]) ** 2).sum(-1), axis=1)
+    n = len(seeds)
+    area = np.bincount(lab, w, n)
+    mass = np.bincount(lab, w * r, n)
+    mx = np.stack([np.bincount(lab, w * r * P[:, k], n) for k in range(3)], axis=1)
     return area, mass, mx / mass[:, None]
 
 
