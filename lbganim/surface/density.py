@@ -126,11 +126,23 @@ def normalise(mesh: Mesh, rho: np.ndarray) -> np.ndarray:
     return rho / mean
 
 
+def mean_edge_length(mesh: Mesh) -> float:
+    V, F = mesh.V, mesh.F
+    return float(np.linalg.norm(V[F] - V[F[:, [1, 2, 0]]], axis=2).mean())
+
+
+def smoothing_passes(mesh: Mesh, length: float) -> int:
+    """One-ring averaging passes that spread a value over about ``length``: averaging
+    diffuses, so k passes reach about sqrt(k) edges."""
+    return int(min(np.ceil((length / mean_edge_length(mesh)) ** 2), 1000))
+
+
 def curvature_density(mesh: Mesh, *, contrast: float = 1.0, floor: float = 0.05,
                       smooth_rings: int = 3, ceiling: float = 0.0) -> np.ndarray:
     """Density from the mean squared curvature H^2 (float64 (NV,), area-mean 1).
 
-    ``contrast`` raises the (smoothed, normalised) H^2 to that power: 1 puts points at
+    ``smooth_rings`` one-ring averaging passes smooth H^2 first (see
+    :func:`smoothing_passes`). ``contrast`` raises the (smoothed, normalised) H^2 to that power: 1 puts points at
     density H^2, so edges are about 1 / |H| long; 0.5 halves the contrast. ``floor`` is
     the least density, relative to the mean, so flat areas still get points; a positive
     ``ceiling`` caps the density, relative to the mean.

@@ -1,6 +1,7 @@
 """From an input (mesh file or height map) to sampled points and the remesh, in one call."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,8 +54,14 @@ def make_density(mesh: M.Mesh, params: SurfaceParams) -> np.ndarray:
     if params.density == "uniform":
         return np.ones(len(mesh.V))
     if params.density == "curvature":
+        # smooth over a share of the expected point spacing, whatever the input's resolution
+        if params.points is not None:
+            spacing = math.sqrt(2.0 * mesh.area() / (math.sqrt(3.0) * params.points))
+        else:
+            spacing = params.edge_length
+        passes = D.smoothing_passes(mesh, params.smooth * spacing)
         return D.curvature_density(mesh, contrast=params.contrast, floor=params.floor,
-                                   smooth_rings=params.smooth, ceiling=params.ceiling)
+                                   smooth_rings=passes, ceiling=params.ceiling)
     v = D.load_vertex_values(params.density, len(mesh.V))
     return D.normalise(mesh, np.maximum(v, params.floor * max(float(v.max()), 1e-300)))
 
