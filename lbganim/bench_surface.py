@@ -57,6 +57,7 @@ def run(mesh=None, *, points=4750, quick=False, threads=None):
             name = Path(mesh).name
         # warm-up: compile or load every kernel on a tiny mesh first
         remesh(M.icosphere(2), SurfaceParams(points=40, density="uniform"))
+        c0 = time.process_time()
         t0 = time.perf_counter()
         m, _, _ = M.read_mesh(mesh)
         t1 = time.perf_counter()
@@ -67,11 +68,12 @@ def run(mesh=None, *, points=4750, quick=False, threads=None):
         t3 = time.perf_counter()
         M.write_mesh(Path(tmp) / "out.ply", out.V, out.F)
         t4 = time.perf_counter()
+        cpu = time.process_time() - c0
     h = out.points.history
     print(f"\nSurface remeshing: {name}, {len(m.V)} -> {len(out.V)} vertices "
           f"({numba.get_num_threads()} threads, load {os.getloadavg()[0]:.1f})")
     print(f"  read {t1 - t0:.2f} s, density {t2 - t1:.2f} s, sampling + remesh {t3 - t2:.2f} s, "
-          f"write {t4 - t3:.2f} s; total {t4 - t0:.2f} s (target < 5 s)")
+          f"write {t4 - t3:.2f} s; total {t4 - t0:.2f} s (target < 5 s), CPU {cpu:.2f} s (all threads)")
     print(f"  iterations: {out.points.lbg_iterations} split/remove until converged, {len(h)} in all; "
           f"remesh: {out.report}")
     row = table1(out.V, out.F, m, samples=50_000 if quick else 200_000)

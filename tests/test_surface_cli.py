@@ -97,3 +97,24 @@ def test_meshq_bad_input(tmp_path, capsys):
     assert main(["meshq", str(tmp_path / "junk.stl")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("lbganim meshq: error:") and err.count("\n") == 1
+
+
+def test_density_file_follows_the_vertices(tmp_path):
+    m = M.icosphere(3)
+    # the file repeats vertex 0: the repair merges it, its value must follow
+    V = np.vstack([m.V, m.V[:1]])
+    F = m.F.copy()
+    r, c = np.argwhere(F == 0)[0]
+    F[r, c] = len(m.V)
+    write_off(tmp_path / "s.off", V, F)
+    vals = np.where(V[:, 2] > 0.5, 10.0, 1.0)
+    np.save(tmp_path / "rho.npy", vals)
+    assert main(["surface", str(tmp_path / "s.off"), "--density", str(tmp_path / "rho.npy"),
+                 "--points", "200", "-o", str(tmp_path / "p.npz"), "-q"]) == 0
+    z = np.load(tmp_path / "p.npz")["xyz"][:, 2]
+    cap = m.vertex_areas()[m.V[:, 2] > 0.5].sum() / m.area()  # about 1/4 of the sphere
+    mass = 10 * cap / (10 * cap + (1 - cap))
+    assert abs(np.mean(z > 0.5) - mass) < 0.08 and np.mean(z > 0.5) > 2 * cap
+    np.save(tmp_path / "short.npy", vals[:10])
+    assert main(["surface", str(tmp_path / "s.off"), "--density", str(tmp_path / "short.npy"),
+                 "-o", str(tmp_path / "q.npz"), "-q"]) == 2

@@ -59,11 +59,13 @@ def run(args) -> int:
         raise LbganimError(f"--preview-size must be 16..8192 (got {args.preview_size})")
     (sp,) = C.resolve(args, SurfaceParams)
     t0 = time.perf_counter()
-    mesh, fixed = SP.load_input(args.input, height_field=args.height_field, height=args.height)
+    values = SP.density_values(sp)
+    mesh, fixed, values = SP.load_input(args.input, height_field=args.height_field,
+                                        height=args.height, values=values)
     for what, n in fixed.items():
         C.warn(f"{what}: {n}")
     bar = _Bar() if C.show_progress(args) else None
-    out = SP.remesh(mesh, sp, callback=bar.update if bar else None)
+    out = SP.remesh(mesh, sp, values=values, callback=bar.update if bar else None)
     if bar:
         bar.close()
     for o in args.output:

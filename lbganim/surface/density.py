@@ -171,7 +171,7 @@ def load_vertex_values(path, n_vertices=None) -> np.ndarray:
     except (ValueError, OSError) as e:
         raise LbganimError(f"cannot read density file {p}: {e}") from None
     v = np.asarray(v, dtype=np.float64).ravel()
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
+    if not np.all(np.isfinite(v)) or np.any(v < 0) or v.ndim != 1:
         raise LbganimError(f"density file {p} must hold finite values >= 0")
     if n_vertices is not None and len(v) != n_vertices:
         raise LbganimError(f"density file {p} has {len(v)} values for {n_vertices} vertices")

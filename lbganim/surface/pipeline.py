@@ -30,9 +30,10 @@ class SurfaceOutput:
     repaired: dict = field(default_factory=dict)
 
 
-def load_input(path=None, *, height_field=None, height=None):
+def load_input(path=None, *, height_field=None, height=None, values=None):
     """A Mesh from a mesh file, or from a height map image (``height``: the height of white,
-    in pixels). Returns the mesh and what was repaired."""
+    in pixels). ``values`` (per vertex of the file, or per pixel in row-major order) follow
+    the repair. Returns the mesh, what was repaired and the values."""
     if height_field is not None:
         from .. import density as ID
 
@@ -42,15 +43,24 @@ def load_input(path=None, *, height_field=None, height=None):
         if grey.size > MAX_HEIGHT_FIELD:
             raise LbganimError(f"height map {height_field} has {grey.size} pixels "
                                f"(at most {MAX_HEIGHT_FIELD:,}): resize it")
-        return M.height_field(grey, float(height)), {}
+        if values is not None and len(values) != grey.size:
+            raise LbganimError(f"the density file has {len(values)} values for {grey.size} pixels")
+        return M.height_field(grey, float(height)), {}, values
     if path is None:
         raise LbganimError("give a mesh file or --height-field IMAGE")
-    mesh, fixed, _ = M.read_mesh(path)
-    return mesh, fixed
+    return M.read_mesh(path, values)
 
 
-def make_density(mesh: M.Mesh, params: SurfaceParams) -> np.ndarray:
-    """The per-vertex density named by ``params.density`` (area-mean 1)."""
+def density_values(params: SurfaceParams):
+    """The per-vertex values of a density file, or None for 'uniform' and 'curvature'."""
+    if params.density in ("uniform", "curvature"):
+        return None
+    return D.load_vertex_values(params.density)
+
+
+def make_density(mesh: M.Mesh, params: SurfaceParams, values=None) -> np.ndarray:
+    """The per-vertex density named by ``params.density`` (area-mean 1); ``values``: a
+    density file's values already in the mesh's vertex order."""
     if params.density == "uniform":
         return np.ones(len(mesh.V))
     if params.density == "curvature":
@@ -62,14 +72,19 @@ def make_density(mesh: M.Mesh, params: SurfaceParams) -> np.ndarray:
         passes = D.smoothing_passes(mesh, params.smooth * spacing)
         return D.curvature_density(mesh, contrast=params.contrast, floor=params.floor,
                                    smooth_rings=passes, ceiling=params.ceiling)
-    v = D.load_vertex_values(params.density, len(mesh.V))
+    v = D.load_vertex_values(params.density, len(mesh.V)) if values is None else values
+    if len(v) != len(mesh.V):
+        raise LbganimError(f"the density file has {len(v)} values for {len(mesh.V)} vertices")
+    if not np.any(v > 0):
+        raise LbganimError("the density file's values are all zero")
     return D.normalise(mesh, np.maximum(v, params.floor * max(float(v.max()), 1e-300)))
 
 
-def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None,
+def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, values=None,
            callback=None) -> SurfaceOutput:
-    """LBG sampling of ``mesh`` and its restricted Delaunay remesh."""
-    rho = make_density(mesh, params) if rho is None else rho
+    """LBG sampling of ``mesh`` and its restricted Delaunay remesh (``rho``: a ready
+    density; ``values``: a density file's values, see :func:`make_density`)."""
+    rho = make_density(mesh, params, values) if rho is None else rho
     st = SurfaceSampler(mesh, rho, params)
     res = st.run(callback=callback)
     F = restricted_delaunay(res.xyz, res.cells, mesh)
