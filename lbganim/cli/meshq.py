@@ -41,7 +41,8 @@ def run(args) -> int:
     for path in args.mesh:
         m, fixed, _ = read_mesh(path)
         for what, n in fixed.items():
-            C.warn(f"{path}: {what}: {n}")
+            if not (what == "merged duplicate vertices" and path.lower().endswith(".stl")):
+                C.warn(f"{path}: {what}: {n}")
         rows[path] = table1(m.V, m.F, ref, samples=args.samples)
     print(json.dumps(rows, indent=2) if args.json else format_table(rows))
     return 0

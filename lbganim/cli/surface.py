@@ -63,6 +63,8 @@ def run(args) -> int:
     mesh, fixed, values = SP.load_input(args.input, height_field=args.height_field,
                                         height=args.height, values=values)
     for what, n in fixed.items():
+        if what == "merged duplicate vertices" and str(args.input).lower().endswith(".stl"):
+            continue  # STL stores every triangle's corners separately: merging is the norm
         C.warn(f"{what}: {n}")
     bar = _Bar() if C.show_progress(args) else None
     out = SP.remesh(mesh, sp, values=values, callback=bar.update if bar else None)
