@@ -1,8 +1,8 @@
 """Densities on a mesh: uniform, from the mean squared curvature (paper section 5), or given.
 
-Mean curvature comes from the cotangent Laplace-Beltrami operator: the mean curvature
-normal at a vertex is Delta x / 2 = (1 / 2A) sum_j (cot a_ij + cot b_ij)(x_j - x_i) / 2
-... with A its barycentric area; H = |Delta x| / 2. The operator is robust on irregular
+Mean curvature comes from the cotangent Laplace-Beltrami operator: at a vertex,
+Delta x = (1 / A) sum_j (cot a_ij + cot b_ij) / 2 (x_j - x_i), A its barycentric area, is
+the mean curvature normal times 2, so H = |Delta x| / 2. The operator is robust on irregular
 scanned meshes but noisy at the scale of the input's triangles, so the squared
 curvature is smoothed over a few rings before it becomes a density.
 """

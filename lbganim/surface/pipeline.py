@@ -1,6 +1,7 @@
 """From an input (mesh file or height map) to sampled points and the remesh, in one call."""
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -99,6 +100,13 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, v
         res.xyz[moved] = V[moved]
     rep = mesh_report(F, len(res))
     return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)
+
+
+@functools.cache
+def warmup():
+    """Compile (or load from numba's cache) the kernels on a tiny mesh, before a progress
+    bar starts."""
+    remesh(M.icosphere(1), SurfaceParams(points=12, density="uniform", relax_iterations=1))
 
 
 def save_points(path, res: SurfaceResult):
