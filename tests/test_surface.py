@@ -111,3 +111,16 @@ def test_repair_merges_duplicates_and_drops_degenerate_faces():
     assert len(V2) == len(mesh.V) and len(F2) == len(mesh.F)
     assert M.build(V2, F2).euler() == 2
     assert set(fixed) == {"merged duplicate vertices", "removed degenerate or duplicate triangles"}
+
+
+def test_every_connected_part_gets_points():
+    a, b = M.icosphere(2), M.icosphere(2, radius=0.3)
+    V = np.vstack([a.V, b.V + [3.0, 0, 0]])
+    F = np.vstack([a.F, b.F + len(a.V)])
+    mesh = M.build(V, F)
+    # one initial point: the small sphere would be missed without a point per part
+    out = remesh(mesh, SurfaceParams(points=80, density="uniform", initial_points=1, relax_iterations=2))
+    small = out.V[:, 0] > 2.0
+    share = b.area() / (a.area() + b.area())
+    assert abs(small.mean() - share) < 0.05
+    assert out.report["euler"] == 4 and out.report["boundary_edges"] == 0

@@ -116,6 +116,12 @@ class SurfaceSampler:
         rng = np.random.default_rng(self.params.seed)
         a = self.mesh.face_areas()
         t = rng.choice(len(a), size=n, p=a / a.sum())
+        # a cell never crosses into another connected part: each part needs a point
+        comp = _face_components(self.mesh)
+        missing = np.setdiff1d(np.unique(comp), comp[t])
+        if len(missing):
+            t = np.concatenate([t, [rng.choice(np.flatnonzero(comp == c)) for c in missing]])
+            n = len(t)
         r = rng.random((n, 2))
         flip = r.sum(1) > 1
         r[flip] = 1 - r[flip]
@@ -283,6 +289,16 @@ class SurfaceSampler:
         cells = self.compute_cells()
         return SurfaceResult(self.xyz.copy(), self.ids.copy(), self.face.copy(), cells, self.target,
                              self.history, lbg_its, converged)
+
+
+def _face_components(mesh):
+    """Connected component of each face (through shared edges)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    t, k = np.nonzero(mesh.face_adj >= 0)
+    g = sp.csr_matrix((np.ones(len(t)), (t, mesh.face_adj[t, k])), shape=(len(mesh.F),) * 2)
+    return connected_components(g, directed=False)[1]
 
 
 def _boundary_edges(mesh):
