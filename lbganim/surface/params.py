@@ -30,7 +30,7 @@ class SurfaceParams(P.ParamGroup):
                             help="least density relative to the mean, so flat parts still get points")
     ceiling: float = P.option(0.0, lo=0.0,
                               help="greatest density relative to the mean (0: no cap)")
-    smooth: float = P.option(0.6, lo=0.0, hi=10.0,
+    smooth: float = P.option(1.2, lo=0.0, hi=10.0,
                              help="the squared curvature is smoothed over this many point spacings "
                                   "(the input's own resolution does not matter)")
     centroid_exponent: float = P.option(2.0, lo=1.0, hi=4.0,
