@@ -49,3 +49,10 @@ def splat_reference(xy, radius, h, w):
         cov = np.clip(r + 0.5 - np.hypot(xx - x, yy - y), 0.0, 1.0)
         out *= 1.0 - cov
     return out
+
+
+def knn_bruteforce(xy, k):
+    """Each point's k nearest other points (ties by index), by a full distance matrix."""
+    d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    return np.lexsort((np.broadcast_to(np.arange(len(xy)), d.shape), d), axis=1)[:, :k]

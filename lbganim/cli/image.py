@@ -7,7 +7,9 @@ import numpy as np
 
 from .. import density as D
 from .. import params as P
+from ..colour import ColourParams
 from ..errors import LbganimError
+from ..plotter import PlotterParams
 from . import _common as C
 
 OUTPUTS = {".png": "anti-aliased black dots on white", ".svg": "one circle per dot",
@@ -30,6 +32,8 @@ def add_parser(sub):
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
+    C.add_group(p, ColourParams)
+    C.add_group(p, PlotterParams)
     p.set_defaults(run=run)
 
 
@@ -38,8 +42,21 @@ def run(args) -> int:
     from ..warmup import warmup
 
     C.check_outputs(args.output, OUTPUTS)
-    sp, dp, rp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams)
+    sp, dp, rp, cp, pp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams,
+                                   ColourParams, PlotterParams)
+    if pp.plotter:
+        from ..plotter import parse_page
+
+        parse_page(pp.page)
+    if cp.is_colour:
+        from ..colour import run_image
+
+        return run_image(args, sp, dp, rp, cp, pp)
     grey = D.to_grey(D.read_image(args.input))
+    if pp.plotter:
+        from ..plotter import fit
+
+        fit(grey.shape[1], grey.shape[0], pp)  # page, margin and pen checked before any work
     if np.all(grey >= 1.0 - 1e-6) and not dp.invert:
         C.warn(f"{args.input} is blank (all white): only the minimal darkness "
                f"{dp.epsilon} is stippled")
@@ -51,19 +68,23 @@ def run(args) -> int:
     res = st.run(callback=bar.update if bar else None)
     if bar:
         bar.close()
-    write_outputs(res, args.output, rp, args.input)
-    if not args.no_config_file:
-        from ..io.atomic import write_text
-
-        first = Path(args.output[0])
-        write_text(first.with_name(first.stem + ".config.toml"),
-                   P.to_toml([sp, dp, rp], header=f"lbganim image {args.input}"))
+    write_outputs(res, args.output, rp, args.input, plotter=pp, quiet=args.quiet)
+    save_config(args, [sp, dp, rp, cp, pp])
     if not args.quiet:
         print(f"{len(res)} dots, {len(res.history)} iterations -> {', '.join(args.output)}")
     return 0
 
 
-def write_outputs(res, outputs, rp: P.RenderParams, source=""):
+def save_config(args, groups):
+    if not args.no_config_file:
+        from ..io.atomic import write_text
+
+        first = Path(args.output[0])
+        write_text(first.with_name(first.stem + ".config.toml"),
+                   P.to_toml(groups, header=f"lbganim image {args.input}"))
+
+
+def write_outputs(res, outputs, rp: P.RenderParams, source="", *, plotter=None, quiet=True):
     from ..io.atomic import atomic_path, write_text
     from ..io.points import save_points
     from ..render import raster, svg
@@ -77,6 +98,14 @@ def write_outputs(res, outputs, rp: P.RenderParams, source=""):
                          dot_scale=rp.dot_scale)
             with atomic_path(out) as tmp:
                 iio.imwrite(tmp, img, extension=".png")
+        elif ext == ".svg" and plotter is not None and plotter.plotter:
+            from ..plotter import PenLayer, plot
+
+            pl = plot([PenLayer(res.xy, res.diameter)], res.width, res.height, plotter,
+                      dot_scale=rp.dot_scale, title=f"lbganim stipple of {Path(str(source)).name}")
+            write_text(out, pl.svg)
+            if not quiet:
+                print(f"{out}: {pl.summary()}")
         elif ext == ".svg":
             write_text(out, svg(res.xy, res.diameter, res.width, res.height, dot_scale=rp.dot_scale,
                                 title=f"lbganim stipple of {Path(str(source)).name}"))
