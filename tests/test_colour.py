@@ -1,0 +1,163 @@
+"""Colour stippling: separations that reproduce the colour under the ink model, each
+ink's dots carrying its layer's darkness, CIEDE2000 against published values, and the
+colour CLI's outputs and one-line errors."""
+import numpy as np
+import pytest
+
+from lbganim import colour as C
+from lbganim.errors import LbganimError
+from lbganim.params import DensityParams, StippleParams
+from lbganim.stipple import ink
+
+
+# Sharma, Wu and Dalal (2005), table 1: (Lab1, Lab2, dE00)
+SHARMA = [((50.0, 2.6772, -79.7751), (50.0, 0.0, -82.7485), 2.0425),
+          ((50.0, 0.0, 0.0), (50.0, -1.0, 2.0), 2.3669),
+          ((50.0, 2.5, 0.0), (73.0, 25.0, -18.0), 27.1492),
+          ((60.2574, -34.0099, 36.2677), (60.4626, -34.1751, 39.4387), 1.2644),
+          ((50.0, 2.5, 0.0), (50.0, 0.0, -2.5), 4.3065)]
+
+
+def test_ciede2000_matches_published_pairs():
+    a = np.array([s[0] for s in SHARMA])
+    b = np.array([s[1] for s in SHARMA])
+    np.testing.assert_allclose(C.ciede2000(a, b), [s[2] for s in SHARMA], atol=1e-4)
+    np.testing.assert_allclose(C.ciede2000(b, a), [s[2] for s in SHARMA], atol=1e-4)
+
+
+def test_lab_of_white_and_black():
+    np.testing.assert_allclose(C.lab(np.array([1.0, 1.0, 1.0])), [100, 0, 0], atol=1e-3)
+    np.testing.assert_allclose(C.lab(np.array([0.0, 0.0, 0.0])), [0, 0, 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("gcr", [0.0, 0.5, 1.0])
+def test_cmyk_separation_reproduces_every_colour(rng, gcr):
+    rgb = rng.random((40, 50, 3))
+    cov = C.separate_cmyk(rgb, gcr)
+    assert cov.shape == (4, 40, 50) and cov.min() >= 0 and cov.max() <= 1
+    inks = np.array([C._rgb(h) for _, h in C.CMYK])
+    np.testing.assert_allclose(C.reflectance(cov, inks), C.srgb_to_linear(rgb), atol=1e-5)
+    if gcr == 1.0:  # full replacement: one of c, m, y is zero at every pixel
+        assert np.all(cov[:3].min(axis=0) <= 1e-6)
+
+
+def test_palette_separation_reproduces_in_gamut_colours(rng):
+    inks = C.parse_palette("#00ffff,#ff00ff,#ffff00")
+    a = rng.random((500, 3)) * 0.9
+    target = C.reflectance(a.T[:, :, None], inks)[:, 0, :]  # colours the inks can make
+    rgb = C.linear_to_srgb(target)[None]
+    cov = C.separate(rgb, inks, ink_cost=0.0)
+    got = C.reflectance(cov, inks)[0]
+    # 6-bit colour quantisation bounds the error
+    assert np.abs(C.linear_to_srgb(got) - rgb[0]).max() < 0.02
+
+
+@pytest.mark.parametrize("text,word", [("", "empty"), (" , ", "empty"), ("#12345", "malformed"),
+                                       ("#00ffff,", "empty entry"), ("red", "malformed"),
+                                       ("#fff", "white"), ("#000,#000000", "twice")])
+def test_bad_palettes(text, word):
+    with pytest.raises(LbganimError, match=word):
+        C.parse_palette(text)
+
+
+def _stipple(rgb, **kw):
+    cp = C.ColourParams(**kw)
+    return C.stipple_colour(rgb, cp, StippleParams(size=2.0), DensityParams(epsilon=0.002))
+
+
+def test_pure_cyan_puts_all_ink_in_the_cyan_layer():
+    rgb = np.zeros((48, 64, 3))
+    rgb[..., 1:] = 1.0  # cyan
+    res = _stipple(rgb, colors="cmyk")
+    inks = [ink(r.diameter).sum() for r in res.layers]
+    assert res.names[0] == "cyan"
+    assert inks[0] > 0.98 * sum(inks), inks
+
+
+def test_grey_with_cmyk_is_mostly_black():
+    rgb = np.full((48, 64, 3), 0.45)
+    res = _stipple(rgb, colors="cmyk")
+    inks = [ink(r.diameter).sum() for r in res.layers]
+    assert res.names[3] == "black"
+    assert inks[3] > 0.95 * sum(inks), inks
+
+
+def test_each_layer_carries_its_darkness(rng):
+    """The ink-ratio check of the black stipple, per ink: total dot ink = total coverage."""
+    import cv2
+
+    rgb = cv2.GaussianBlur(rng.random((64, 80, 3)), (0, 0), 6)
+    rgb = (rgb - rgb.min()) / np.ptp(rgb)
+    res = _stipple(rgb, colors="cmyk")
+    for r, cov in zip(res.layers, res.coverage):
+        mass = np.maximum(cov, 0.002).sum()
+        assert ink(r.diameter).sum() == pytest.approx(mass, rel=0.03)
+
+
+def test_render_draws_inks_subtractively():
+    from lbganim.stipple import Result
+
+    def one(x, y):
+        return Result(np.array([[x, y]]), np.array([8.0]), np.array([0]), 20, 10, None, np.ones(1))
+
+    cyan, yellow = one(6.0, 5.0), one(10.0, 5.0)
+    pic = C.render([cyan, yellow], C.parse_palette("#00ffff,#ffff00"))
+    assert tuple(pic[5, 4]) == (0, 255, 255)      # cyan only
+    assert tuple(pic[5, 8]) == (0, 255, 0)        # cyan over yellow: green
+    assert tuple(pic[5, 12]) == (255, 255, 0)     # yellow only
+    assert tuple(pic[0, 19]) == (255, 255, 255)   # paper
+
+
+def test_colour_cli_outputs(tmp_path):
+    import imageio.v3 as iio
+    import xml.etree.ElementTree as ET
+
+    from lbganim.cli import main
+    from lbganim.io.points import load_points
+
+    y, x = np.mgrid[0:40, 0:56]
+    img = np.stack([x / 55, y / 39, 1 - x / 55], -1)
+    src = tmp_path / "c.png"
+    iio.imwrite(src, (img * 255).round().astype(np.uint8))
+    outs = [tmp_path / f"o.{e}" for e in ("png", "svg", "npz")]
+    args = ["image", str(src), "--colors", "cmyk", "--size", "2.5", "-q"]
+    for o in outs:
+        args += ["-o", str(o)]
+    assert main(args) == 0
+    pic = iio.imread(outs[0])
+    assert pic.shape == (40, 56, 3)
+    root = ET.parse(outs[1]).getroot()
+    layers = [g for g in root.iter("{http://www.w3.org/2000/svg}g")
+              if g.get("{http://www.inkscape.org/namespaces/inkscape}groupmode") == "layer"]
+    assert [g.get("fill") for g in layers] == [h for _, h in C.CMYK]
+    pts = load_points(outs[2])
+    assert set(np.unique(pts["ink"])) <= {0, 1, 2, 3} and list(pts["inks"]) == [h for _, h in C.CMYK]
+    assert len(np.unique(pts["id"])) == len(pts["id"])
+    assert sum(len(list(g)) for g in layers) == len(pts["xy"])
+    assert (tmp_path / "o.config.toml").read_text().count("[colour]") == 1
+
+
+BAD = [(["--page", "B9", "--plotter", "-o", "x.svg"], "unknown page size"),
+       (["--pen-width", "0", "--plotter", "-o", "x.svg"], "pen_width"),
+       (["--pen-width", "95", "--page", "100x100mm", "--plotter", "-o", "x.svg"], "pen width"),
+       (["--palette", "", "-o", "x.png"], "empty"),
+       (["--palette", "#00ffff,#12zz45", "-o", "x.png"], "malformed colour"),
+       (["--colors", "cmyk", "--invert", "-o", "x.png"], "invert")]
+
+
+@pytest.mark.parametrize("args,word", BAD)
+def test_bad_colour_and_plotter_input_exit_2_one_line(tmp_path, capsys, args, word):
+    import imageio.v3 as iio
+
+    from lbganim.cli import main
+
+    src = tmp_path / "in.png"
+    iio.imwrite(src, np.full((30, 40, 3), 128, np.uint8))
+    args = [a if a not in ("x.svg", "x.png") else str(tmp_path / a) for a in args]
+    capsys.readouterr()
+    rc = main(["image", str(src), *args])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err and word in lines[0], err
+    assert not any(p.suffix in (".svg", ".png") and p.name != "in.png" for p in tmp_path.iterdir())
