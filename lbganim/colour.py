@@ -328,7 +328,12 @@ def quality(image, result: ColourResult, *, sigma_spacings: float = 2.0) -> dict
     out = reflectance(cov, inks)
     blur = lambda x: cv2.GaussianBlur(x.astype(np.float32), (0, 0), sig).astype(np.float64)  # noqa: E731
     de = ciede2000(lab(blur(srgb_to_linear(rgb))), lab(blur(out)))
-    return dict(tone_error=tone, ciede2000=float(de.mean()), sigma=sig, dots=[len(r) for r in result.layers])
+    # the same at twice the median spacing of the inks taken one at a time
+    sig_ink = max(sigma_spacings * float(np.median([spacing(r.xy) for r in result.layers if len(r.xy) > 1])), 1.0)
+    blur2 = lambda x: cv2.GaussianBlur(x.astype(np.float32), (0, 0), sig_ink).astype(np.float64)  # noqa: E731
+    de2 = ciede2000(lab(blur2(srgb_to_linear(rgb))), lab(blur2(out)))
+    return dict(tone_error=tone, ciede2000=float(de.mean()), sigma=sig, ciede2000_ink=float(de2.mean()),
+                sigma_ink=sig_ink, dots=[len(r) for r in result.layers])
 
 
 # -- output -----------------------------------------------------------------------------
@@ -424,3 +429,43 @@ def run_image(args, sp, dp, rp, cp, pp) -> int:
         counts = ", ".join(f"{n} {len(r)}" for n, r in zip(res.names, res.layers))
         print(f"dots per ink: {counts} -> {', '.join(args.output)}")
     return 0
+
+
+# -- video ------------------------------------------------------------------------------
+class ColourAnimator:
+    """Coherent colour animation: one :class:`~lbganim.animate.Animator` per ink, all fed
+    the same optical flow (computed once per frame from the grey frames), so every ink's
+    dots travel with the content together and scene cuts are found alike in every layer.
+
+    ``frame(index, rgb)`` returns one :class:`~lbganim.animate.FrameResult` per ink.
+    """
+
+    def __init__(self, cparams: ColourParams, stipple, density, animate, flow):
+        from .animate import Animator
+
+        if density.invert:
+            raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
+        self.cp, self.dp, self.flow = cparams, density, flow
+        self.names, self.colours = (list(x) for x in zip(*cparams.inks()))
+        self.animators = [Animator(stipple.replace(seed=(stipple.seed + 7919 * k) % 2**63), density,
+                                   animate, flow) for k in range(len(self.names))]
+        self.prev_grey = None
+
+    def frame(self, index: int, frame) -> list:
+        import cv2
+
+        from .animate import Prepared
+
+        rgb = to_rgb(frame)
+        cov = coverages(rgb, self.cp)
+        grey = np.ascontiguousarray(cv2.cvtColor((rgb * 255 + 0.5).astype(np.uint8), cv2.COLOR_RGB2GRAY))
+        flow = None
+        if self.prev_grey is not None and getattr(self.flow, "needs_frames", True):
+            flow = self.flow(self.prev_grey, grey, index - 1)
+        self.prev_grey = grey
+        out = []
+        for a, c in zip(self.animators, cov):
+            rho = np.power(c, np.float32(self.dp.gamma)) if self.dp.gamma != 1.0 else c
+            rho = np.ascontiguousarray(np.maximum(rho, np.float32(self.dp.epsilon)), dtype=np.float32)
+            out.append(a.frame(index, prepared=Prepared(rho, grey, flow)))
+        return out

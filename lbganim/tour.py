@@ -11,6 +11,8 @@ from .kernels import tour as K
 NEIGHBOURS = 8
 #: perturbation rounds per point after the local search (iterated local search)
 KICKS_PER_POINT = 1
+#: ... but at most this many in all (they cost about 100 us each: keeps 200k dots in budget)
+MAX_KICKS = 60_000
 #: longest run a kick moves
 SPAN = 50
 
@@ -65,7 +67,7 @@ def order(xy, *, home=(0.0, 0.0), improve=True, k: int = NEIGHBOURS, kicks: int 
     xy = np.ascontiguousarray(np.asarray(xy, np.float64).reshape(-1, 2))
     t = nearest_neighbour(xy, home=home)
     if improve and len(xy) >= 8:
-        kicks = KICKS_PER_POINT * len(xy) if kicks is None else kicks
+        kicks = min(KICKS_PER_POINT * len(xy), MAX_KICKS) if kicks is None else kicks
         K.improve(xy, neighbour_lists(xy, k), t, int(kicks), int(seed), int(span))
         h = np.asarray(home, np.float64)
         if np.hypot(*(xy[t[-1]] - h)) < np.hypot(*(xy[t[0]] - h)):

@@ -161,3 +161,39 @@ def test_bad_colour_and_plotter_input_exit_2_one_line(tmp_path, capsys, args, wo
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err and word in lines[0], err
     assert not any(p.suffix in (".svg", ".png") and p.name != "in.png" for p in tmp_path.iterdir())
+
+
+def test_colour_video_layers_share_one_flow_and_follow_it(rng):
+    """A colour picture sliding right 2 px a frame: one flow computation per frame for all
+    inks, and every ink's surviving dots move with it."""
+    import cv2
+
+    from lbganim.animate import AnimateParams
+    from lbganim.flow import FlowProvider
+
+    class Slide(FlowProvider):
+        calls = 0
+
+        def __call__(self, prev, next, frame_index=0):
+            Slide.calls += 1
+            f = np.zeros(prev.shape + (2,), np.float32)
+            f[..., 0] = 2.0
+            return f
+
+    base = cv2.GaussianBlur(rng.random((64, 140, 3)), (0, 0), 5)
+    base = (base - base.min()) / np.ptp(base)
+    frames = [base[:, 40 - 2 * i:120 - 2 * i] for i in range(4)]
+    ca = C.ColourAnimator(C.ColourParams(colors="cmyk"), StippleParams(size=2.0), DensityParams(),
+                          AnimateParams(), Slide())
+    prev = None
+    for i, fr in enumerate(frames):
+        out = ca.frame(i, fr)
+        assert len(out) == 4
+        if prev is not None:
+            for a, b in zip(prev, out):
+                ids, ia, ib = np.intersect1d(a.result.id, b.result.id, return_indices=True)
+                assert len(ids) > 0.7 * len(a.result.id)
+                dx = b.result.xy[ib, 0] - a.result.xy[ia, 0]
+                assert abs(np.median(dx) - 2.0) < 0.25, np.median(dx)
+        prev = out
+    assert Slide.calls == len(frames) - 1

@@ -147,3 +147,26 @@ def test_vpype_reads_the_plotter_svg(rng, tmp_path):
     # vpype's own pen-up measure agrees with ours (mm -> px)
     vp_up = sum(lc.pen_up_length()[0] for lc in doc.layers.values())
     assert vp_up * 25.4 / 96 == pytest.approx(pl.pen_up, rel=1e-3)
+
+
+def test_cli_plotter_svg_and_travel_report(tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    import imageio.v3 as iio
+
+    from lbganim.cli import main
+
+    yy, xx = np.mgrid[0:60, 0:90]
+    src = tmp_path / "in.png"
+    iio.imwrite(src, np.round((0.2 + 0.8 * xx / 89) * 255).astype(np.uint8))
+    out = tmp_path / "p.svg"
+    assert main(["image", str(src), "-o", str(out), "--plotter", "--page", "A5", "--pen-width", "0.4",
+                 "--size", "3", "--plot-speed", "50", "--no-config-file"]) == 0
+    said = capsys.readouterr().out
+    assert "pen down" in said and "pen up" in said and "to plot" in said
+    root = ET.parse(out).getroot()
+    assert root.get("width") == "210mm" and root.get("height") == "148mm"
+    layers = [g for g in root.iter("{http://www.w3.org/2000/svg}g")
+              if g.get("{http://www.inkscape.org/namespaces/inkscape}groupmode") == "layer"]
+    assert len(layers) == 1 and layers[0].get("stroke-width") == "0.4"
+    assert len(list(layers[0])) > 100
