@@ -45,6 +45,8 @@ class ColourParams(P.ParamGroup):
                                                   "grey printed in black")
     ink_cost: float = option(0.02, lo=0.0, hi=1.0,
                              help="palette separation: cost per unit of coverage (prefers fewer dots)")
+    overlap: bool = option(True, help="stipple each ink's coverage through the measured coverage curve of "
+                                      "LBG dots, so dark areas, where dots overlap, reach their coverage")
 
     def _check_together(self):
         if self.palette is not None:
@@ -235,6 +237,20 @@ def coverages(rgb, params: ColourParams) -> np.ndarray:
     return separate(rgb, parse_palette(",".join(c for _, c in params.inks())), ink_cost=params.ink_cost)
 
 
+#: coverage that LBG dots reach (rendered, overlaps counted once) for a flat darkness:
+#: measured with 2.5 px dots on 64 x 64 patches (4 px dots agree within 0.02). Beyond
+#: about 0.7 the dots of a cell-sized ink overlap and coverage falls behind the darkness.
+_DARKNESS = np.array([0.0, 0.3, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.1, 1.2, 1.4, 1.7])
+_COVERAGE = np.array([0.0, 0.3098, 0.5253, 0.6175, 0.7103, 0.779, 0.8375, 0.8625, 0.8818, 0.9116,
+                      0.9378, 0.9676, 1.0])
+
+
+def compensate(coverage) -> np.ndarray:
+    """The darkness to stipple so the dots cover ``coverage`` (the measured curve inverted)."""
+    a = np.asarray(coverage, np.float32)
+    return np.interp(a, _COVERAGE, _DARKNESS).astype(np.float32)
+
+
 # -- drawing ----------------------------------------------------------------------------
 def _rgb(hexcolour: str) -> np.ndarray:
     return parse_palette(hexcolour)[0]
@@ -299,6 +315,7 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
     layers = []
     for k, a in enumerate(cov):
         rho = np.power(a, np.float32(dparams.gamma)) if dparams.gamma != 1.0 else a
+        rho = compensate(rho) if cparams.overlap else rho
         rho = np.ascontiguousarray(np.maximum(rho, np.float32(dparams.epsilon)), dtype=np.float32)
         st = Stippler(rho, sparams.replace(seed=(sparams.seed + 7919 * k) % 2**63))
         layers.append(st.run(callback=callback))
@@ -466,6 +483,7 @@ class ColourAnimator:
         out = []
         for a, c in zip(self.animators, cov):
             rho = np.power(c, np.float32(self.dp.gamma)) if self.dp.gamma != 1.0 else c
+            rho = compensate(rho) if self.cp.overlap else rho
             rho = np.ascontiguousarray(np.maximum(rho, np.float32(self.dp.epsilon)), dtype=np.float32)
             out.append(a.frame(index, prepared=Prepared(rho, grey, flow)))
         return out

@@ -88,10 +88,28 @@ def test_each_layer_carries_its_darkness(rng):
 
     rgb = cv2.GaussianBlur(rng.random((64, 80, 3)), (0, 0), 6)
     rgb = (rgb - rgb.min()) / np.ptp(rgb)
-    res = _stipple(rgb, colors="cmyk")
-    for r, cov in zip(res.layers, res.coverage):
-        mass = np.maximum(cov, 0.002).sum()
-        assert ink(r.diameter).sum() == pytest.approx(mass, rel=0.03)
+    for overlap in (False, True):
+        res = _stipple(rgb, colors="cmyk", overlap=overlap)
+        for r, cov in zip(res.layers, res.coverage):
+            rho = C.compensate(cov) if overlap else cov
+            mass = np.maximum(rho, 0.002).sum()
+            assert ink(r.diameter).sum() == pytest.approx(mass, rel=0.03)
+
+
+@pytest.mark.parametrize("level", [0.5, 0.9])
+def test_overlap_compensation_brings_dark_coverage_to_its_tone(level):
+    """Dots of a flat dark ink overlap: drawn coverage falls short of the ink's coverage
+    unless the darkness goes through the measured coverage curve."""
+    rgb = np.full((64, 64, 3), 1.0)
+    rgb[..., 0] = C.linear_to_srgb(1.0 - level)  # cyan coverage = level
+    err = {}
+    for overlap in (False, True):
+        res = _stipple(rgb, palette="#00ffff", overlap=overlap)
+        got = C.dot_coverage(res.layers[0])[8:-8, 8:-8].mean()
+        err[overlap] = abs(got - level)
+    assert err[True] < 0.02, err
+    if level > 0.8:
+        assert err[False] > 0.02, err
 
 
 def test_render_draws_inks_subtractively():
