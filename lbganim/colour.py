@@ -25,6 +25,9 @@ import numpy as np
 
 from . import params as P
 from .errors import LbganimError
+from .kernels.voronoi import AREA as V_AREA
+from .kernels.voronoi import CX as V_CX
+from .kernels.voronoi import CY as V_CY
 from .params import option
 
 CMYK = (("cyan", "#00ffff"), ("magenta", "#ff00ff"), ("yellow", "#ffff00"), ("black", "#000000"))
@@ -45,6 +48,10 @@ class ColourParams(P.ParamGroup):
                                                   "grey printed in black")
     ink_cost: float = option(0.02, lo=0.0, hi=1.0,
                              help="palette separation: cost per unit of coverage (prefers fewer dots)")
+    multiclass: int = option(0, lo=0, hi=100,
+                             help="multi-class relaxation iterations after stippling: each dot moves halfway "
+                                  "between its own ink's cell centroid and its cell centroid among all inks' "
+                                  "dots, keeping inks apart (0: inks placed independently)")
     overlap: bool = option(True, help="stipple each ink's coverage through the measured coverage curve of "
                                       "LBG dots, so dark areas, where dots overlap, reach their coverage")
 
@@ -318,8 +325,36 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
         rho = compensate(rho) if cparams.overlap else rho
         rho = np.ascontiguousarray(np.maximum(rho, np.float32(dparams.epsilon)), dtype=np.float32)
         st = Stippler(rho, sparams.replace(seed=(sparams.seed + 7919 * k) % 2**63))
-        layers.append(st.run(callback=callback))
-    return ColourResult(layers, list(names), list(colours), cov)
+        st.run(callback=callback)
+        layers.append(st)
+    if cparams.multiclass:
+        relax_classes(layers, cparams.multiclass)
+    return ColourResult([st.result() for st in layers], list(names), list(colours), cov)
+
+
+def relax_classes(stipplers, iterations: int, weight: float = 0.5) -> None:
+    """Multi-class Lloyd relaxation (after Wei 2010): each dot moves to the blend of its
+    own ink's cell centroid (its tone) and its cell centroid in the diagram of all inks'
+    dots over the summed darkness (distance from the other inks' dots). No dot is added
+    or removed, so each ink keeps its dot count and ink."""
+    from .stipple import Stippler
+
+    union = Stippler(np.ascontiguousarray(sum(st.rho for st in stipplers), dtype=np.float32),
+                     stipplers[0].params)
+    for _ in range(iterations):
+        counts = [len(st.xy) for st in stipplers]
+        union.set_points(np.concatenate([st.xy for st in stipplers]))
+        us = union.compute_stats()
+        if len(us) != sum(counts):  # set_points dropped a point outside: skip
+            return
+        start = 0
+        for st, n in zip(stipplers, counts):
+            own = st.compute_stats()
+            xy = (1 - weight) * own[:, [V_CX, V_CY]] + weight * us[start:start + n][:, [V_CX, V_CY]]
+            empty = (own[:, V_AREA] <= 0) | (us[start:start + n, V_AREA] <= 0)
+            xy[empty] = st.xy[empty]
+            st.set_points(xy, st.ids, st.next_id)
+            start += n
 
 
 def quality(image, result: ColourResult, *, sigma_spacings: float = 2.0) -> dict:

@@ -215,3 +215,21 @@ def test_colour_video_layers_share_one_flow_and_follow_it(rng):
                 assert abs(np.median(dx) - 2.0) < 0.25, np.median(dx)
         prev = out
     assert Slide.calls == len(frames) - 1
+
+
+def test_multiclass_relaxation_keeps_counts_and_moves_inks_apart():
+    """Two light inks on a flat colour: the relaxation keeps every ink's dots (count, ids)
+    and lowers the area where dots of the two inks overlap."""
+    rgb = np.empty((64, 64, 3))
+    rgb[:] = C.linear_to_srgb(np.array([0.75, 0.75, 1.0]))  # cyan and magenta at 25 % each
+    cp = dict(palette="#00ffff,#ff00ff")
+    a = C.stipple_colour(rgb, C.ColourParams(**cp), StippleParams(size=2.5))
+    b = C.stipple_colour(rgb, C.ColourParams(**cp, multiclass=6), StippleParams(size=2.5))
+
+    def overlap(res):
+        c = [C.dot_coverage(r).astype(np.float64) for r in res.layers]
+        return float((c[0] * c[1]).mean())
+
+    for ra, rb in zip(a.layers, b.layers):
+        assert np.array_equal(np.sort(ra.id), np.sort(rb.id))
+    assert overlap(b) < 0.7 * overlap(a), (overlap(a), overlap(b))
