@@ -25,9 +25,6 @@ import numpy as np
 
 from . import params as P
 from .errors import LbganimError
-from .kernels.voronoi import AREA as V_AREA
-from .kernels.voronoi import CX as V_CX
-from .kernels.voronoi import CY as V_CY
 from .params import option
 
 CMYK = (("cyan", "#00ffff"), ("magenta", "#ff00ff"), ("yellow", "#ffff00"), ("black", "#000000"))
@@ -337,6 +334,7 @@ def relax_classes(stipplers, iterations: int, weight: float = 0.5) -> None:
     own ink's cell centroid (its tone) and its cell centroid in the diagram of all inks'
     dots over the summed darkness (distance from the other inks' dots). No dot is added
     or removed, so each ink keeps its dot count and ink."""
+    from .kernels.voronoi import AREA, CX, CY
     from .stipple import Stippler
 
     union = Stippler(np.ascontiguousarray(sum(st.rho for st in stipplers), dtype=np.float32),
@@ -350,8 +348,8 @@ def relax_classes(stipplers, iterations: int, weight: float = 0.5) -> None:
         start = 0
         for st, n in zip(stipplers, counts):
             own = st.compute_stats()
-            xy = (1 - weight) * own[:, [V_CX, V_CY]] + weight * us[start:start + n][:, [V_CX, V_CY]]
-            empty = (own[:, V_AREA] <= 0) | (us[start:start + n, V_AREA] <= 0)
+            xy = (1 - weight) * own[:, [CX, CY]] + weight * us[start:start + n][:, [CX, CY]]
+            empty = (own[:, AREA] <= 0) | (us[start:start + n, AREA] <= 0)
             xy[empty] = st.xy[empty]
             st.set_points(xy, st.ids, st.next_id)
             start += n

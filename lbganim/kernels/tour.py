@@ -201,18 +201,24 @@ def _reverse(t, pos, i, j, log):
         pos[b] = i
         t[j] = a
         pos[a] = j
-        i = (i + 1) % m
-        j = (j - 1) % m
+        i += 1  # wrap without a division: this loop is most of the search's time
+        if i == m:
+            i = 0
+        j -= 1
+        if j < 0:
+            j = m - 1
 
 
 @jit
 def _succ(t, pos, a):
-    return t[(pos[a] + 1) % t.shape[0]]
+    i = pos[a] + 1
+    return t[i if i < t.shape[0] else 0]
 
 
 @jit
 def _pred(t, pos, a):
-    return t[(pos[a] - 1) % t.shape[0]]
+    i = pos[a] - 1
+    return t[i if i >= 0 else t.shape[0] - 1]
 
 
 @jit
