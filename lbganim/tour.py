@@ -11,8 +11,8 @@ from .kernels import tour as K
 NEIGHBOURS = 8
 #: perturbation rounds per point after the local search (iterated local search)
 KICKS_PER_POINT = 1
-#: ... but at most this many in all (they cost about 100 us each: keeps 200k dots in budget)
-MAX_KICKS = 60_000
+#: ... but at most this many in all (each costs tens of microseconds)
+MAX_KICKS = 200_000
 #: longest run a kick moves
 SPAN = 50
 
