@@ -204,7 +204,6 @@ def separate(rgb, inks, *, ink_cost: float = 0.02, iterations: int = 60) -> np.n
     over a in [0, 1]^K per pixel (projected Gauss-Newton, linear light), computed once
     per distinct colour at 6 bits a channel.
     """
-    t = srgb_to_linear(rgb).reshape(-1, 3)
     q = np.clip(np.round(np.asarray(rgb, np.float64).reshape(-1, 3) * 63), 0, 63).astype(np.int64)
     key = (q[:, 0] * 64 + q[:, 1]) * 64 + q[:, 2]
     uniq, inv = np.unique(key, return_inverse=True)
