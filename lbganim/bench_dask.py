@@ -24,8 +24,6 @@ machine makes absolute times noisy: the load average is printed with the ratios.
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import tempfile
 import time
@@ -73,14 +71,16 @@ def make_clip(path: Path, shots=SHOTS, width=WIDTH, height=HEIGHT) -> None:
 
 
 def _render(clip: Path, out: Path, extra=()) -> float:
-    from .cli import main
+    """Wall time of a fresh ``lbganim video`` process, as a user would run it."""
+    import subprocess
+    import sys
 
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        rc = main(["video", str(clip), "-o", str(out / "out.mp4"), "--points-dir", str(out / "pts"),
-                   "--size", str(DOT), "-q", *extra])
-    if rc != 0:
-        raise RuntimeError(f"render failed ({rc})")
+    proc = subprocess.run([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "out.mp4"),
+                           "--points-dir", str(out / "pts"), "--size", str(DOT), "-q", *extra],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"render failed ({proc.returncode}): {proc.stderr.strip()[-300:]}")
     return time.perf_counter() - t0
 
 

@@ -237,6 +237,22 @@ def to_grey(img) -> np.ndarray:
     return np.ascontiguousarray(np.clip(g, 0.0, 1.0), dtype=np.float32)
 
 
+def to_rgb(img) -> np.ndarray:
+    """float64 (H, W, 3) sRGB in [0, 1] from grey/RGB/RGBA arrays of any dtype: the same
+    scaling and checks as :func:`to_grey`, grey replicated, alpha composited over white."""
+    a = np.asarray(img)
+    _check_array(a)
+    x = _unit_float(a).astype(np.float64)
+    if x.ndim == 2:
+        x = x[..., None]
+    if x.shape[2] in (2, 4):
+        alpha = x[..., -1:]
+        x = x[..., :-1] * alpha + (1.0 - alpha)
+    if x.shape[2] == 1:
+        x = np.repeat(x, 3, axis=2)
+    return x
+
+
 def to_rgb_u8(image) -> np.ndarray:
     """Any decoded picture as a C-contiguous ``uint8`` (H, W, 3) RGB array.
 

@@ -113,3 +113,10 @@ def cut_score_reference(a, b):
         return total / (h * w)
 
     return 0.5 * (outside(a, b) + outside(b, a))
+
+
+def knn_bruteforce(xy, k):
+    """Each point's k nearest other points (ties by index), by a full distance matrix."""
+    d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    return np.lexsort((np.broadcast_to(np.arange(len(xy)), d.shape), d), axis=1)[:, :k]

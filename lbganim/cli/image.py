@@ -7,7 +7,9 @@ import numpy as np
 
 from .. import density as D
 from .. import params as P
+from ..colour import ColourParams
 from ..errors import LbganimError
+from ..plotter import PlotterParams
 from . import _common as C
 
 OUTPUTS = {".png": "anti-aliased black dots on white", ".svg": "one circle per dot",
@@ -30,6 +32,8 @@ def add_parser(sub):
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
+    C.add_group(p, ColourParams)
+    C.add_group(p, PlotterParams)
     p.set_defaults(run=run)
 
 
@@ -39,17 +43,28 @@ def run(args) -> int:
     from ..warmup import warmup
 
     C.check_outputs(args.output, OUTPUTS)
-    sp, dp, rp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams)
+    sp, dp, rp, cp, pp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams,
+                                   ColourParams, PlotterParams)
     config_out = None if args.no_config_file else C.sidecar(args.output[0])
     if config_out is not None:
         C.check_writable(config_out)
     C.refuse_overwrite(args.output + [config_out], [args.input, sp.size_map, args.config])
+    if pp.plotter:
+        from ..plotter import parse_page
+
+        parse_page(pp.page)
     # the decode, the stippler's tables and a PNG at --scale, estimated from the header
     work = STIPPLE_BYTES_PER_PIXEL_EXTRA_TABLES if sp.size_model in ("variance", "map") \
         else STIPPLE_BYTES_PER_PIXEL
     if any(Path(o).suffix.lower() == ".png" for o in args.output):
         work += 5 * rp.scale ** 2
+    if cp.is_colour:
+        return _run_colour(args, sp, dp, rp, cp, pp, work_per_pixel=work)
     grey = D.to_grey(D.read_image(args.input, work_per_pixel=work))
+    if pp.plotter:
+        from ..plotter import fit
+
+        fit(grey.shape[1], grey.shape[0], pp)  # page, margin and pen checked before any work
     if np.all(grey >= 1.0 - 1e-6) and not dp.invert:
         C.warn(f"{args.input} is blank (all white): only the minimal darkness "
                f"{dp.epsilon} is stippled")
@@ -62,17 +77,22 @@ def run(args) -> int:
     res = st.run(callback=bar.update if bar else None)
     if bar:
         bar.close()
-    write_outputs(res, args.output, rp, args.input)
-    if config_out is not None:
-        from ..io.atomic import write_text
-
-        write_text(config_out, P.to_toml([sp, dp, rp], header=f"lbganim image {args.input}"))
+    write_outputs(res, args.output, rp, args.input, plotter=pp, quiet=args.quiet)
+    save_config(args, [sp, dp, rp, cp, pp])
     if not args.quiet:
         print(f"{len(res)} dots, {len(res.history)} iterations -> {', '.join(args.output)}")
     return 0
 
 
-def write_outputs(res, outputs, rp: P.RenderParams, source=""):
+def save_config(args, groups):
+    """The parameters used, as TOML beside the first output (NAME.config.toml)."""
+    if not args.no_config_file:
+        from ..io.atomic import write_text
+
+        write_text(C.sidecar(args.output[0]), P.to_toml(groups, header=f"lbganim image {args.input}"))
+
+
+def write_outputs(res, outputs, rp: P.RenderParams, source="", *, plotter=None, quiet=True):
     from ..io.atomic import write_text
     from ..io.points import save_points
     from ..io.sinks import write_png
@@ -84,6 +104,14 @@ def write_outputs(res, outputs, rp: P.RenderParams, source=""):
             img = raster(res.xy, res.diameter, res.width, res.height, scale=rp.scale,
                          dot_scale=rp.dot_scale)
             write_png(out, img)
+        elif ext == ".svg" and plotter is not None and plotter.plotter:
+            from ..plotter import PenLayer, plot
+
+            pl = plot([PenLayer(res.xy, res.diameter)], res.width, res.height, plotter,
+                      dot_scale=rp.dot_scale, title=f"lbganim stipple of {Path(str(source)).name}")
+            write_text(out, pl.svg)
+            if not quiet:
+                print(f"{out}: {pl.summary()}")
         elif ext == ".svg":
             write_text(out, svg(res.xy, res.diameter, res.width, res.height, dot_scale=rp.dot_scale,
                                 title=f"lbganim stipple of {Path(str(source)).name}"))
@@ -115,3 +143,52 @@ def _progress(args, sp):
     if not C.show_progress(args):
         return None
     return _Bar()
+
+
+def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int:
+    """``lbganim image`` with colour inks: all outputs of every ink."""
+    from ..colour import render, save_points, stipple_colour, svg
+    from ..image import to_rgb
+    from ..io.atomic import write_text
+    from ..io.sinks import write_png
+    from ..warmup import warmup
+
+    img = D.read_image(args.input, work_per_pixel=3 * work_per_pixel)  # three or four inks
+    rgb = to_rgb(img)
+    if pp.plotter:
+        from ..plotter import fit
+
+        fit(rgb.shape[1], rgb.shape[0], pp)
+    warmup()
+    bar = _progress(args, sp)
+    res = stipple_colour(rgb, cp, sp, dp, callback=bar.update if bar else None)
+    if bar:
+        bar.close()
+    for out in args.output:
+        ext = Path(out).suffix.lower()
+        if ext == ".png":
+            write_png(out, render(res.layers, res.inks, scale=rp.scale, dot_scale=rp.dot_scale))
+        elif ext == ".svg" and pp.plotter:
+            from ..plotter import PenLayer, plot
+
+            pl = plot([PenLayer(r.xy, r.diameter, c, n) for r, c, n in zip(res.layers, res.colours, res.names)],
+                      res.layers[0].width, res.layers[0].height, pp, dot_scale=rp.dot_scale,
+                      title=f"lbganim colour stipple of {Path(str(args.input)).name}")
+            write_text(out, pl.svg)
+            if not args.quiet:
+                print(f"{out}: {pl.summary()}")
+        elif ext == ".svg":
+            write_text(out, svg(res, dot_scale=rp.dot_scale,
+                                title=f"lbganim colour stipple of {Path(str(args.input)).name}"))
+        elif ext == ".npz":
+            save_points(out, res)
+        else:  # check_outputs ran first
+            raise LbganimError(f"unknown output type {ext}")
+    save_config(args, [sp, dp, rp, cp, pp])
+    if not args.quiet:
+        counts = ", ".join(f"{n} {len(r)}" for n, r in zip(res.names, res.layers))
+        print(f"dots per ink: {counts} -> {', '.join(args.output)}")
+    return 0
+
+
+# -- video ------------------------------------------------------------------------------
