@@ -164,6 +164,34 @@ def ink(diameter: np.ndarray) -> np.ndarray:
     return np.pi * 0.25 * diameter * diameter
 
 
+@dataclass
+class NeighbourCache:
+    """Each point's likely Voronoi neighbours, to start the next cell search from.
+
+    ``lists[k]`` holds indices into the points whose ids are ``ids`` (layout of
+    :func:`lbganim.kernels.voronoi.cell_stats_cached`). Handed to
+    :meth:`Stippler.set_points` with another frame's points, it is matched by id.
+    """
+
+    ids: np.ndarray
+    lists: np.ndarray
+
+
+def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:
+    """Candidate lists for the points with ``ids`` from a cache of other points, by id."""
+    old = np.asarray(cache.ids, np.int64)
+    order = np.argsort(old, kind="stable")
+    pos = np.minimum(np.searchsorted(old, ids, sorter=order), max(len(old) - 1, 0))
+    found = old[order[pos]] == ids if len(old) else np.zeros(len(ids), bool)
+    parent = np.where(found, order[pos], -1).astype(np.int64)
+    first = np.full(len(old), -1, np.int64)
+    first[parent[found]] = np.flatnonzero(found)
+    count = (first >= 0).astype(np.int64)
+    cand = np.empty((len(ids), V.MAX_NEIGHBOURS), np.int32)
+    V.carry_neighbours(np.ascontiguousarray(cache.lists, np.int32), parent, first, count, cand)
+    return cand
+
+
 #: more dots than this is taken for a mistaken dot size (memory grows ~100 bytes a dot)
 MAX_POINTS = 10_000_000
 
@@ -190,6 +218,9 @@ class Stippler:
         self.size_scale = 1.0
         self.history = History()
         self.stats = None
+        self.cache_neighbours = True  # False: every cell is searched from nothing
+        self._cand = None  # candidate neighbour lists of the current points
+        self._neighbours = None  # the neighbours the last statistics pass found
         self.set_density(density, size_map=size_map)
 
     # -- density ------------------------------------------------------------------
@@ -237,8 +268,12 @@ class Stippler:
         xy = rng.random((n, 2)) * (self.width, self.height)
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
-    def set_points(self, xy, ids=None, next_id=None):
-        """Start from a given point set; ids default to 0..N-1."""
+    def set_points(self, xy, ids=None, next_id=None, *, neighbours: NeighbourCache | None = None):
+        """Start from a given point set; ids default to 0..N-1.
+
+        ``neighbours`` (from :meth:`neighbour_cache`, e.g. the previous frame's) speeds up
+        the first statistics pass; points are matched to it by id.
+        """
         xy = np.asarray(xy, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[1] != 2:
             raise LbganimError(f"points must have shape (N, 2) (got {xy.shape})")
@@ -258,6 +293,14 @@ class Stippler:
         floor = int(ids.max()) + 1 if len(ids) else 0
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
+        self._neighbours = None
+        self._cand = (_carry_by_id(neighbours, self.ids)
+                      if neighbours is not None and self.cache_neighbours else None)
+
+    def neighbour_cache(self) -> NeighbourCache | None:
+        """The current points' likely neighbours (None before any statistics pass)."""
+        lists = self._cand if self._cand is not None else self._neighbours
+        return None if lists is None else NeighbourCache(self.ids.copy(), lists)
 
     # -- one iteration ------------------------------------------------------------
     def compute_stats(self) -> np.ndarray:
@@ -268,11 +311,18 @@ class Stippler:
             self.stats = stats
             return stats
         bucket, gw, gh, start, order = self._buckets()
-        V.cell_stats(self.xy, float(self.width), float(self.height), bucket, gw, gh, start, order,
-                     self.tables, int(self.params.supersampling),
-                     self.tables.shape[2] == V.N_TABLES,
-                     min(n, 8 * numba.get_num_threads()), stats)
+        empty = np.empty((0, V.MAX_NEIGHBOURS), np.int32)
+        known = self._cand if self._cand is not None else self._neighbours
+        cand = known if self.cache_neighbours and known is not None else empty
+        found = np.empty((n, V.MAX_NEIGHBOURS), np.int32) if self.cache_neighbours else empty
+        V.cell_stats_cached(self.xy, float(self.width), float(self.height), bucket, gw, gh, start,
+                            order, self.tables, int(self.params.supersampling),
+                            self.tables.shape[2] == V.N_TABLES, cand, found,
+                            min(n, 8 * numba.get_num_threads()), stats)
         self.stats = stats
+        # the cells' own neighbours are the best candidates for these points from now on
+        self._neighbours = found if self.cache_neighbours else None
+        self._cand = None
         return stats
 
     def _grid(self, bucket):
@@ -331,6 +381,16 @@ class Stippler:
         self.history.append(n, splits, removals, err, lower, upper)
         self.next_id += splits
         self.xy, self.ids = out_xy, out_ids
+        if self._neighbours is not None:
+            # each new point came from one cell: its siblings and its cell's neighbours'
+            # points are the next pass's candidates
+            first = np.cumsum(counts) - counts
+            parent = np.repeat(np.arange(n, dtype=np.int64), counts)
+            self._cand = np.empty((len(out_xy), V.MAX_NEIGHBOURS), np.int32)
+            V.carry_neighbours(self._neighbours, parent, first, counts, self._cand)
+        else:
+            self._cand = None
+        self._neighbours = None
         # each new point inherits its cell's dot size and mass ratio (children: the
         # parent's), for results that skip a final statistics pass
         self.last_diameter = np.repeat(d, counts)

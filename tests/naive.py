@@ -49,3 +49,37 @@ def splat_reference(xy, radius, h, w):
         cov = np.clip(r + 0.5 - np.hypot(xx - x, yy - y), 0.0, 1.0)
         out *= 1.0 - cov
     return out
+
+
+def voronoi_neighbours_bruteforce(xy, width, height, min_edge=1e-9):
+    """Sites whose bisectors bound each site's cell with an edge longer than ``min_edge``.
+
+    Every cell is the domain rectangle clipped by the half-planes of all other sites
+    (no search, no security radius), in plain Python.
+    """
+    xy = np.asarray(xy, np.float64)
+    out = []
+    for i, (x, y) in enumerate(xy):
+        poly = [((0.0, 0.0), -1), ((width, 0.0), -1), ((width, height), -1), ((0.0, height), -1)]
+        for j, (u, v) in enumerate(xy):
+            if j == i:
+                continue
+            ax, ay = u - x, v - y
+            c = 0.5 * (ax * (u + x) + ay * (v + y))
+            new = []
+            for k, ((px, py), lab) in enumerate(poly):
+                (qx, qy), _ = poly[(k + 1) % len(poly)]
+                dp, dq = ax * px + ay * py - c, ax * qx + ay * qy - c
+                if dp <= 0:
+                    new.append(((px, py), lab))
+                if (dp <= 0) != (dq <= 0):
+                    t = dp / (dp - dq)
+                    new.append(((px + t * (qx - px), py + t * (qy - py)), j if dp <= 0 else lab))
+            poly = new
+        found = set()
+        for k, ((px, py), lab) in enumerate(poly):
+            (qx, qy), _ = poly[(k + 1) % len(poly)]
+            if lab >= 0 and np.hypot(qx - px, qy - py) > min_edge:
+                found.add(lab)
+        out.append(found)
+    return out

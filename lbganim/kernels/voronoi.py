@@ -8,6 +8,13 @@ exactly in x with per-row prefix sums of the density, so a cell's cost grows wit
 number of rows, not its number of pixels, and no pixel supersampling of the density is
 needed: ``ss`` plays the role of the paper's supersampling factor, in y only.
 
+Between iterations the points barely move and a cell's neighbours hardly change, so
+:func:`cell_stats_cached` starts each cell from a list of candidate neighbours (last
+pass's Voronoi neighbours, carried to the new indices by :func:`carry_neighbours`) and
+then only checks, bucket by bucket, that no other site lies within the security radius:
+the same exact cells, found with fewer wasted cuts and no sorting. Every pass records
+each cell's neighbours (the sites whose bisectors bound its polygon) for the next.
+
 All kernels write into arrays the caller owns. Every site is handled by one thread
 from start to end, so the result does not depend on the thread count.
 """
@@ -24,6 +31,11 @@ _T0, _T1, _T2, _TQ, _TM = range(5)
 N_TABLES = 5
 #: vertex capacity of one cell polygon (Voronoi cells average six vertices)
 MAX_VERTS = 96
+#: width of a neighbour list (cells average six neighbours; a carried list also holds
+#: both children of split neighbours)
+MAX_NEIGHBOURS = 24
+#: first entry of a neighbour list that is unknown (the cell is searched from nothing)
+UNKNOWN = -2
 
 
 @pjit
@@ -94,101 +106,114 @@ def build_buckets(xy, bucket_size, gw, gh, start, order):
         count[cell[i]] += 1
 
 
-@jit(inline="always")
-def _clip(px, py, nv, qx, qy, ax, ay, c):
-    """Clip polygon (px, py)[:nv] to the half-plane a.v <= c; result in (qx, qy).
+#: rows of a polygon buffer: vertex x, vertex y, label of the edge from the vertex to the
+#: next, signed distance scratch
+_PX, _PY, _PL, _PD = range(4)
 
+
+@jit(inline="always")
+def _clip(poly, cur, nv, ax, ay, c, j):
+    """Clip polygon ``poly[cur]`` (nv vertices) to the half-plane a.v <= c into ``poly[1 - cur]``.
+
+    ``poly`` is float64 (2, 4, MAX_VERTS): two buffers used in turn, so a cut never copies
+    (the copy, and a capacity check inside the loop, made a cut 3-4x slower, measured).
+    Row ``_PL`` labels the edge from vertex k to k + 1 with the site whose bisector it lies
+    on (-1: the domain's side); the new edge along the cut gets ``j``.
     Returns -1 when no vertex lies outside (the polygon is unchanged and nothing is
-    written): most candidate bisectors miss the cell, and this test is cheap.
+    written): most candidate bisectors miss the cell, and this test is cheap. Each vertex
+    writes at most two, so a polygon of more than MAX_VERTS / 2 vertices, which a Voronoi
+    cell never has in practice, is not cut.
     """
+    if 2 * nv > MAX_VERTS:
+        return -1
     outside = False
     for k in range(nv):
-        if ax * px[k] + ay * py[k] > c:
-            outside = True
-            break
+        d = ax * poly[cur, _PX, k] + ay * poly[cur, _PY, k] - c
+        poly[cur, _PD, k] = d
+        outside |= d > 0.0
     if not outside:
         return -1
+    nx = 1 - cur
     m = 0
-    sx = px[nv - 1]
-    sy = py[nv - 1]
-    sd = ax * sx + ay * sy - c
+    s = nv - 1
     for k in range(nv):
-        ex = px[k]
-        ey = py[k]
-        ed = ax * ex + ay * ey - c
+        sd = poly[cur, _PD, s]
+        ed = poly[cur, _PD, k]
         if ed <= 0.0:
-            if sd > 0.0:
+            if sd > 0.0:  # entering: the rest of the edge s -> k keeps its label
                 t = sd / (sd - ed)
-                qx[m] = sx + t * (ex - sx)
-                qy[m] = sy + t * (ey - sy)
+                poly[nx, _PX, m] = poly[cur, _PX, s] + t * (poly[cur, _PX, k] - poly[cur, _PX, s])
+                poly[nx, _PY, m] = poly[cur, _PY, s] + t * (poly[cur, _PY, k] - poly[cur, _PY, s])
+                poly[nx, _PL, m] = poly[cur, _PL, s]
                 m += 1
-            qx[m] = ex
-            qy[m] = ey
+            poly[nx, _PX, m] = poly[cur, _PX, k]
+            poly[nx, _PY, m] = poly[cur, _PY, k]
+            poly[nx, _PL, m] = poly[cur, _PL, k]
             m += 1
-        elif sd <= 0.0:
+        elif sd <= 0.0:  # leaving: the edge from here runs along the cut
             t = sd / (sd - ed)
-            qx[m] = sx + t * (ex - sx)
-            qy[m] = sy + t * (ey - sy)
+            poly[nx, _PX, m] = poly[cur, _PX, s] + t * (poly[cur, _PX, k] - poly[cur, _PX, s])
+            poly[nx, _PY, m] = poly[cur, _PY, s] + t * (poly[cur, _PY, k] - poly[cur, _PY, s])
+            poly[nx, _PL, m] = j
             m += 1
-        sx = ex
-        sy = ey
-        sd = ed
-        if m >= MAX_VERTS - 1:
-            break
+        s = k
     return m
 
 
 @jit(inline="always")
-def _radius2(px, py, nv, x, y):
+def _radius2(poly, cur, nv, x, y):
     r2 = 0.0
     for k in range(nv):
-        d = (px[k] - x) ** 2 + (py[k] - y) ** 2
-        if d > r2:
-            r2 = d
+        r2 = max(r2, (poly[cur, _PX, k] - x) ** 2 + (poly[cur, _PY, k] - y) ** 2)
     return r2
 
 
 @jit(inline="always")
-def _cut(i, j, xy, x, y, px, py, nv, qx, qy, r2):
-    """Clip site i's polygon by the bisector with site j; returns (nv, r2)."""
+def _cut(i, j, xy, x, y, poly, cur, nv, r2):
+    """Clip site i's polygon by the bisector with site j; returns (nv, cur, r2)."""
     ax = xy[j, 0] - x
     ay = xy[j, 1] - y
     d2 = ax * ax + ay * ay
-    if d2 >= 4.0 * r2:  # the bisector lies beyond every vertex
-        return nv, r2
-    if d2 == 0.0:
-        # coincident sites: the lower index owns the cell
-        return (0, 0.0) if j < i else (nv, r2)
-    c = 0.5 * (ax * (xy[j, 0] + x) + ay * (xy[j, 1] + y))
-    m = _clip(px, py, nv, qx, qy, ax, ay, c)
-    if m < 0:
-        return nv, r2
-    r2 = 0.0
-    for v in range(m):  # copy back, and the new security radius on the way
-        px[v] = qx[v]
-        py[v] = qy[v]
-        d = (qx[v] - x) ** 2 + (qy[v] - y) ** 2
-        if d > r2:
-            r2 = d
-    return m, r2
+    if d2 < 4.0 * r2:  # else the bisector lies beyond every vertex
+        if d2 == 0.0:
+            # coincident sites: the lower index owns the cell
+            if j < i:
+                nv = 0
+                r2 = 0.0
+        else:
+            c = 0.5 * (ax * (xy[j, 0] + x) + ay * (xy[j, 1] + y))
+            m = _clip(poly, cur, nv, ax, ay, c, j)
+            if m >= 0:
+                cur = 1 - cur
+                nv = m
+                r2 = _radius2(poly, cur, nv, x, y)  # the new security radius
+    return nv, cur, r2
+
+
+@jit(inline="always")
+def _domain(poly, width, height):
+    """The domain rectangle as the starting polygon, in buffer 0; returns its vertex count."""
+    poly[0, _PX, 0] = 0.0
+    poly[0, _PY, 0] = 0.0
+    poly[0, _PX, 1] = width
+    poly[0, _PY, 1] = 0.0
+    poly[0, _PX, 2] = width
+    poly[0, _PY, 2] = height
+    poly[0, _PX, 3] = 0.0
+    poly[0, _PY, 3] = height
+    for k in range(4):
+        poly[0, _PL, k] = -1.0
+    return 4
 
 
 @jit
-def _cell(i, xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra, px, py,
-          qx, qy, xlo, xhi, cand_j, cand_d, stats):
+def _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly, cand_j, cand_d):
+    """Site i's cell polygon from nothing, by the ring search; returns (nv, buffer)."""
     x = xy[i, 0]
     y = xy[i, 1]
-    # domain rectangle
-    px[0] = 0.0
-    py[0] = 0.0
-    px[1] = width
-    py[1] = 0.0
-    px[2] = width
-    py[2] = height
-    px[3] = 0.0
-    py[3] = height
-    nv = 4
-    r2 = _radius2(px, py, nv, x, y)
+    nv = _domain(poly, width, height)
+    cur = 0
+    r2 = _radius2(poly, cur, nv, x, y)
     bx = min(max(int(x / bucket_size), 0), gw - 1)
     by = min(max(int(y / bucket_size), 0), gh - 1)
     # the 3x3 buckets around the site first, nearest first: the polygon shrinks to
@@ -214,11 +239,11 @@ def _cell(i, xy, width, height, bucket_size, gw, gh, start, order, tables, ss, u
                     cand_j[k] = j
                     nc += 1
                 elif nv > 0:  # more than cap: cut unsorted, still exact
-                    nv, r2 = _cut(i, j, xy, x, y, px, py, nv, qx, qy, r2)
+                    nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
     for k in range(nc):
         if nv == 0 or cand_d[k] >= 4.0 * r2:
             break
-        nv, r2 = _cut(i, cand_j[k], xy, x, y, px, py, nv, qx, qy, r2)
+        nv, cur, r2 = _cut(i, cand_j[k], xy, x, y, poly, cur, nv, r2)
     kmax = max(gw, gh)
     for k in range(2, kmax + 1):
         if nv == 0:
@@ -251,10 +276,86 @@ def _cell(i, xy, width, height, bucket_size, gw, gh, start, order, tables, ss, u
                         # the cheap rejection first: most sites this far out miss the cell
                         if (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
                             continue
-                        nv, r2 = _cut(i, j, xy, x, y, px, py, nv, qx, qy, r2)
+                        nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
                         if nv == 0:
                             break
                 gx += step
+    return nv, cur
+
+
+@jit
+def _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order, cand, poly):
+    """Site i's cell polygon, cut first by its candidate neighbours ``cand[i]``.
+
+    Then every site within the security radius is checked, bucket by bucket: a site
+    that bounds the cell but is missing from the list is cut there, so the polygon is
+    the exact cell whatever the candidates (they only save work). Returns (nv, buffer).
+    """
+    x = xy[i, 0]
+    y = xy[i, 1]
+    nv = _domain(poly, width, height)
+    cur = 0
+    r2 = _radius2(poly, cur, nv, x, y)
+    k_max = cand.shape[1]
+    nc = 0
+    while nc < k_max and cand[i, nc] >= 0:
+        nv, cur, r2 = _cut(i, cand[i, nc], xy, x, y, poly, cur, nv, r2)
+        nc += 1
+        if nv == 0:
+            return 0, cur
+    # the buckets that can hold a site within twice the security radius
+    reach = 2.0 * np.sqrt(r2)
+    gx0 = min(max(int((x - reach) / bucket_size), 0), gw - 1)
+    gx1 = min(max(int((x + reach) / bucket_size), 0), gw - 1)
+    gy0 = min(max(int((y - reach) / bucket_size), 0), gh - 1)
+    gy1 = min(max(int((y + reach) / bucket_size), 0), gh - 1)
+    for gy in range(gy0, gy1 + 1):
+        ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
+        for gx in range(gx0, gx1 + 1):
+            ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
+            if ex * ex + ey * ey >= 4.0 * r2:
+                continue
+            b = gy * gw + gx
+            for s in range(start[b], start[b + 1]):
+                j = order[s]
+                if j == i or (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
+                    continue
+                seen = False
+                for k in range(nc):
+                    if cand[i, k] == j:
+                        seen = True
+                        break
+                if not seen:
+                    nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
+                    if nv == 0:
+                        return 0, cur
+    return nv, cur
+
+
+@jit(inline="always")
+def _record(i, pl, nv, neighbours):
+    """Write the sites bounding cell i (its edges' labels) into ``neighbours[i]``."""
+    k_max = neighbours.shape[1]
+    m = 0
+    for v in range(nv):
+        if pl[v] >= 0:
+            if m == k_max:  # more than a list holds: searched from nothing next time
+                neighbours[i, 0] = UNKNOWN
+                return
+            neighbours[i, m] = int(pl[v])
+            m += 1
+    if nv < 3:
+        neighbours[i, 0] = UNKNOWN
+        return
+    if m < k_max:
+        neighbours[i, m] = -1
+
+
+@jit
+def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi, stats):
+    """Integrate site i's cell polygon (px, py)[:nv] over the density into ``stats[i]``."""
+    x = xy[i, 0]
+    y = xy[i, 1]
     for k in range(N_STATS):
         stats[i, k] = 0.0
     if nv < 3:
@@ -379,9 +480,21 @@ def _cell(i, xy, width, height, bucket_size, gw, gh, start, order, tables, ss, u
     stats[i, RIN] = rin if rin < np.inf else 0.0
 
 
-@pjit
+@jit
 def cell_stats(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra, n_chunks,
                stats):
+    """Statistics of every site's Voronoi cell, each searched from nothing.
+
+    The arguments are those of :func:`cell_stats_cached` without the neighbour lists.
+    """
+    none = np.empty((0, MAX_NEIGHBOURS), np.int32)
+    cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
+                none, none, n_chunks, stats)
+
+
+@pjit
+def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
+                      cand, neighbours, n_chunks, stats):
     """Statistics of every site's Voronoi cell.
 
     Parameters
@@ -401,17 +514,23 @@ def cell_stats(xy, width, height, bucket_size, gw, gh, start, order, tables, ss,
         Also integrate rho^2 and the size map (5 tables; the variance and map models).
     n_chunks : int
         Work items the sites are cut into (a few per thread balances the load).
+    cand : int32 (N, MAX_NEIGHBOURS) or (0, MAX_NEIGHBOURS)
+        Candidate neighbours of each site (indices into ``xy``, ended by -1 unless full;
+        ``UNKNOWN`` first: search from nothing), e.g. from :func:`carry_neighbours`.
+        Any lists give the same cells; good ones make the search cheaper. (0, ...):
+        every cell is searched from nothing.
+    neighbours : int32 (N, MAX_NEIGHBOURS) or (0, MAX_NEIGHBOURS)
+        Written unless empty: the sites bounding each cell, in the layout of ``cand``.
     stats : float64 (N, N_STATS)
         Written: mass (integral of rho, pixel^2 units), centroid, central second moments
         per unit mass, area, mean rho^2, mean size map, inscribed-radius estimate. Empty
         cells have mass and area 0 and the site as centroid.
     """
     n = xy.shape[0]
+    cached = cand.shape[0] == n and n > 0
+    record = neighbours.shape[0] == n and n > 0
     for ch in numba.prange(n_chunks):
-        px = np.empty(MAX_VERTS)
-        py = np.empty(MAX_VERTS)
-        qx = np.empty(MAX_VERTS)
-        qy = np.empty(MAX_VERTS)
+        poly = np.empty((2, 4, MAX_VERTS))
         xlo = np.empty(int(height) * ss + 2)
         xhi = np.empty(int(height) * ss + 2)
         cand_j = np.empty(32, np.int64)
@@ -421,5 +540,56 @@ def cell_stats(xy, width, height, bucket_size, gw, gh, start, order, tables, ss,
         # bucket order: neighbouring cells share table rows and sites in cache
         for s in range(lo, hi):
             i = order[s]
-            _cell(i, xy, width, height, bucket_size, gw, gh, start, order, tables, ss,
-                  use_extra, px, py, qx, qy, xlo, xhi, cand_j, cand_d, stats)
+            if cached and cand[i, 0] != UNKNOWN:
+                nv, cur = _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order,
+                                         cand, poly)
+            else:
+                nv, cur = _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly,
+                                  cand_j, cand_d)
+            px = poly[cur, _PX]
+            py = poly[cur, _PY]
+            if record:
+                _record(i, poly[cur, _PL], nv, neighbours)
+            _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi, stats)
+
+
+@pjit
+def carry_neighbours(neighbours, parent, first, count, cand):
+    """Carry neighbour lists over to a new point set, as candidates for the next pass.
+
+    Parameters
+    ----------
+    neighbours : int32 (M, MAX_NEIGHBOURS)
+        Last pass's lists (indices of the old points), as written by
+        :func:`cell_stats_cached`.
+    parent : int64 (N,)
+        The old point each new point comes from (-1: none, it is searched from nothing).
+    first, count : int64 (M,)
+        Old point q became the new points ``first[q] .. first[q] + count[q] - 1`` (count 0:
+        removed; 2: split into two children).
+    cand : int32 (N, MAX_NEIGHBOURS)
+        Written: for each new point its siblings, then the new points of its parent's
+        neighbours, ended by -1 unless full (a full list is cut short: any lists give the
+        same cells); ``UNKNOWN`` first where nothing is known.
+    """
+    k_max = cand.shape[1]
+    for m in numba.prange(parent.shape[0]):
+        p = parent[m]
+        if p < 0 or neighbours[p, 0] == UNKNOWN:
+            cand[m, 0] = UNKNOWN
+            continue
+        nc = 0
+        for c in range(first[p], first[p] + count[p]):
+            if c != m and nc < k_max:
+                cand[m, nc] = c
+                nc += 1
+        for k in range(neighbours.shape[1]):
+            q = neighbours[p, k]
+            if q < 0:
+                break
+            for c in range(first[q], first[q] + count[q]):
+                if nc < k_max:
+                    cand[m, nc] = c
+                    nc += 1
+        if nc < k_max:
+            cand[m, nc] = -1
