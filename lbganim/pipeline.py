@@ -14,8 +14,10 @@ from the last one with the saved state, giving the same result as an uninterrupt
 """
 from __future__ import annotations
 
+import queue
 import re
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +30,14 @@ from .io.points import load_points, save_points
 from .render import raster, svg
 
 VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
+#: libx264 settings of video outputs, chosen by measurement on dense 1280x720 dot frames
+#: (2 cores; CPU time of the encoder per frame, file size, PSNR against the frames):
+#: veryfast 1.0x CPU, 1.0x size, 31.9 dB; superfast 0.61x, 0.79x, 27.5 dB; ultrafast
+#: 0.34x, 1.8x, 32.6 dB at crf 18. The encoder competes with the stippler for the cores,
+#: so ultrafast: the same sharpness for a third of the CPU, in larger files.
+ENCODER = dict(preset="ultrafast", crf=18)
+#: frames decoded, converted to density and given their flow ahead of the stippler
+PREFETCH = 2
 POINTS_NAME = "frame_{:06d}.npz"
 _PATTERN = re.compile(r"%0?(\d*)d|\{frame(:[^}]*)?\}")
 
@@ -89,9 +99,60 @@ def finished_frames(points_dir: Path) -> int:
     return k
 
 
+class _Ahead:
+    """Iterate ``items`` on a worker thread, up to ``depth`` items ahead of the caller.
+
+    Decoding, density and optical flow release the GIL (ffmpeg pipe reads, OpenCV), so
+    they overlap the stippler's serial Python parts and the encoder's waits. ``close()``
+    stops the worker and waits for it, so the source can be closed after it.
+    """
+
+    _END = object()
+
+    def __init__(self, items, depth: int):
+        self._items = items
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="lbganim-prefetch", daemon=True)
+        self._thread.start()
+
+    def _put(self, item) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _run(self):
+        try:
+            for item in self._items:
+                if not self._put(("item", item)):
+                    return
+            self._put(("end", None))
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
+            self._put(("error", exc))
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        kind, value = self._queue.get()
+        if kind == "item":
+            return value
+        if kind == "error":
+            raise value
+        raise StopIteration
+
+    def close(self):
+        self._stop.set()
+        self._thread.join()
+
+
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
-                     label="frames") -> RenderStats:
+                     label="frames", prefetch: int = PREFETCH, density_out=None) -> RenderStats:
     """Stipple ``frames`` and write every output.
 
     Parameters
@@ -103,12 +164,21 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     fps : float; size : (W, H) of the frames.
     render : RenderParams for the raster and SVG outputs.
     config_text : TOML saved beside the outputs (and compared on resume).
+    prefetch : frames prepared ahead on a worker thread (0: in turn, on this thread).
+    density_out : a PNG sequence pattern (``dir/%06d.png``): each frame's density as a grey
+        image (black = full ink), the picture the dots are fitted to.
     """
     from .io.sinks import BackgroundSink, open_sink
     from .params import RenderParams
 
     rp = render or RenderParams()
     w, h = size
+    dens = None
+    if density_out is not None:
+        dens = parse_outputs([density_out])[0]
+        if dens.kind != "png":
+            raise LbganimError(f"--density-out {density_out}: give a PNG sequence "
+                               f"(dir/%06d.png, dir/{{frame:06d}}.png or a directory ending in /)")
     pdir = Path(points_dir) if points_dir else None
     done = 0
     if resume:
@@ -133,7 +203,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             write_text(p.with_name(p.stem + ".config.toml"), config_text)
 
     sinks = [BackgroundSink(open_sink(o.path, fps=fps, size=(int(round(w * rp.scale)),
-                                                             int(round(h * rp.scale)))))
+                                                             int(round(h * rp.scale))),
+                                      **(ENCODER if Path(o.path).suffix.lower() != ".gif" else {})))
              for o in outputs if o.kind == "video"]
     seqs = [o for o in outputs if o.kind != "video"]
     stats = RenderStats()
@@ -145,9 +216,10 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     t_start = time.perf_counter()
     from .animate import prepare_frames
 
-    # density and flow depend on the frames alone; computing them a frame ahead in a
-    # thread was measured: on 2 cores it only slows the parallel stippling kernels
+    # density and flow depend on the frames alone, so they are computed ahead
     frames = prepare_frames(frames, animator)
+    ahead = _Ahead(frames, prefetch) if prefetch > 0 else None
+    frames = ahead if ahead is not None else frames
     try:
         while True:
             t0 = time.perf_counter()
@@ -155,8 +227,13 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                 index, frame = next(frames)
             except StopIteration:
                 break
-            stats.add({"source": time.perf_counter() - t0})  # decoding or fractal, density, flow
+            # decoding or fractal, density, flow (with prefetch: the wait for them)
+            stats.add({"source": time.perf_counter() - t0})
             n = stats.frames + stats.resumed
+            if dens is not None:
+                path = dens.frame_path(n)
+                if not (n < done and path.exists()):
+                    _write_png(path, frame.grey_u8)  # grey = 1 - density, quantised
             if n < done:
                 # finished by an earlier run: re-encode from its points file
                 pts = load_points(pdir / POINTS_NAME.format(n))
@@ -204,6 +281,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             s.abort()
         raise
     finally:
+        if ahead is not None:
+            ahead.close()
         if bar is not None:
             bar.close()
     stats.seconds = time.perf_counter() - t_start

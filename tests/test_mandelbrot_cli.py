@@ -102,3 +102,27 @@ def test_a_new_render_replaces_older_points_files(tmp_path):
     assert main(base + ["--frames", "2"]) == 0
     assert sorted(f.name for f in (tmp_path / "p").glob("frame_*.npz")) == \
         ["frame_000000.npz", "frame_000001.npz"]
+
+
+def test_density_out_writes_each_frames_density(tmp_path):
+    import imageio.v3 as iio
+
+    from lbganim.cli.mandelbrot import MandelbrotParams, frames
+
+    args = ["--resolution", "96x54", "--frames", "3", "--zoom", "1.05", "--size", "2.0",
+            "--start-width", "0.05"]
+    rc = main(["mandelbrot", "--density-out", str(tmp_path / "dens" / "%04d.png"), "-q", *args])
+    assert rc == 0
+    mp = MandelbrotParams(resolution="96x54", frames=3, zoom=1.05, start_width=0.05)
+    for k, (rho, _) in frames(mp):
+        img = iio.imread(tmp_path / "dens" / f"{k:04d}.png")
+        assert img.shape == (54, 96) and img.dtype == np.uint8
+        # black is full ink: grey = 1 - density, to the 8-bit step
+        assert np.abs(img / 255.0 - (1.0 - rho)).max() <= 0.5 / 255 + 1e-6
+        assert img.min() < 64 and img.max() > 192  # the set's ink and the paper both there
+    assert not (tmp_path / "dens" / "0003.png").exists()
+
+
+def test_density_out_must_be_a_png_sequence(capsys):
+    assert main(["mandelbrot", "--density-out", "dens.mp4", "-q", "--frames", "2"]) == 2
+    assert "PNG sequence" in capsys.readouterr().err

@@ -64,6 +64,9 @@ def add_parser(sub):
                     f"stream outwards with the zoom. The default dot size here is {DEFAULT_SIZE} px.",
         formatter_class=C.HelpFormatter)
     add_output_args(p)
+    p.add_argument("--density-out", metavar="PATTERN",
+                   help="also write each frame's density as a grey PNG (black = full ink): "
+                        "dens/%%06d.png, dens/{frame:06d}.png or a directory ending in /")
     C.add_config(p)
     C.add_group(p, MandelbrotParams)
     C.add_group(p, AnimateParams, skip=("flow", "flow_scale", "scene_cut", "scene_cut_ratio"))
@@ -98,8 +101,8 @@ def run(args) -> int:
     from ..warmup import warmup
 
     outputs = parse_outputs(args.output)
-    if not outputs and not args.points_dir:
-        raise LbganimError("nothing to write: give -o OUT and/or --points-dir DIR")
+    if not outputs and not args.points_dir and not args.density_out:
+        raise LbganimError("nothing to write: give -o OUT, --points-dir DIR and/or --density-out")
     if args.stipple__size is None:
         args.stipple__size = None  # config or the zoom's default below
     mp, ap, sp, rp = C.resolve(args, MandelbrotParams, AnimateParams, P.StippleParams, P.RenderParams)
@@ -111,7 +114,7 @@ def run(args) -> int:
     stats = render_animation(
         frames(mp), Animator(sp, P.DensityParams(), ap, flow), outputs, fps=mp.fps, size=(w, h),
         points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
-        total=mp.frames, progress=C.show_progress(args), label="zoom")
+        total=mp.frames, progress=C.show_progress(args), label="zoom", density_out=args.density_out)
     if not args.quiet:
         print_summary(stats, outputs, args.points_dir)
         print("time per stage (s/frame): " + ", ".join(
