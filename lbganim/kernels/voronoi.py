@@ -303,32 +303,48 @@ def _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order, cand
         nc += 1
         if nv == 0:
             return 0, cur
-    # the buckets that can hold a site within twice the security radius
-    reach = 2.0 * np.sqrt(r2)
-    gx0 = min(max(int((x - reach) / bucket_size), 0), gw - 1)
-    gx1 = min(max(int((x + reach) / bucket_size), 0), gw - 1)
-    gy0 = min(max(int((y - reach) / bucket_size), 0), gh - 1)
-    gy1 = min(max(int((y + reach) / bucket_size), 0), gh - 1)
-    for gy in range(gy0, gy1 + 1):
-        ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
-        for gx in range(gx0, gx1 + 1):
-            ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
-            if ex * ex + ey * ey >= 4.0 * r2:
+    # rings of buckets outwards from the site's own, until no site in a ring can lie
+    # within twice the security radius (a poor list leaves a large polygon: the rings
+    # stop as soon as the cuts found on the way have shrunk it)
+    bx = min(max(int(x / bucket_size), 0), gw - 1)
+    by = min(max(int(y / bucket_size), 0), gh - 1)
+    for k in range(max(gw, gh) + 1):
+        if k > 0:
+            dmin = np.inf
+            if bx - k >= 0:
+                dmin = min(dmin, x - (bx - k + 1) * bucket_size)
+            if bx + k < gw:
+                dmin = min(dmin, (bx + k) * bucket_size - x)
+            if by - k >= 0:
+                dmin = min(dmin, y - (by - k + 1) * bucket_size)
+            if by + k < gh:
+                dmin = min(dmin, (by + k) * bucket_size - y)
+            if dmin == np.inf or dmin * dmin >= 4.0 * r2:
+                break
+        for gy in range(by - k, by + k + 1):
+            if gy < 0 or gy >= gh:
                 continue
-            b = gy * gw + gx
-            for s in range(start[b], start[b + 1]):
-                j = order[s]
-                if j == i or (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
-                    continue
-                seen = False
-                for k in range(nc):
-                    if cand[i, k] == j:
-                        seen = True
-                        break
-                if not seen:
-                    nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
-                    if nv == 0:
-                        return 0, cur
+            step = 1 if (gy == by - k or gy == by + k) else 2 * k
+            ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
+            gx = bx - k
+            while gx <= bx + k:
+                ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
+                if gx >= 0 and gx < gw and ex * ex + ey * ey < 4.0 * r2:
+                    b = gy * gw + gx
+                    for s in range(start[b], start[b + 1]):
+                        j = order[s]
+                        if j == i or (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
+                            continue
+                        seen = False
+                        for c in range(nc):
+                            if cand[i, c] == j:
+                                seen = True
+                                break
+                        if not seen:
+                            nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
+                            if nv == 0:
+                                return 0, cur
+                gx += step
     return nv, cur
 
 
