@@ -1,24 +1,24 @@
-"""Video benchmark: coherent stippling of an H.264 clip, end to end (``lbganim bench``).
+"""Video benchmark: coherent stippling of H.264 clips, end to end (``lbganim bench``).
 
-A clip with real motion is generated first and not timed: a large synthetic "photograph"
-(multi-octave smoothed noise with some dark shapes) panned and zoomed, 1280x720, encoded to
-H.264 in a temporary folder. It is then stippled through
-:func:`lbganim.pipeline.render_animation` exactly as ``lbganim video clip.mp4 -o out.mp4``
-does: decode, density, optical flow (DIS fast), advection, 4 LBG iterations per frame (plus
-AnimateParams' default closing relaxation iterations, if any), rendering and H.264 encoding
-(on a background thread).
+Three clips are generated first and not timed, over a large synthetic "photograph"
+(multi-octave smoothed noise with some dark shapes): 1280x720 panned and zoomed (camera
+motion), 1280x720 with a fixed camera and a few dark discs walking across, and 1920x1080
+panned and zoomed. Each is stippled twice:
 
-The dot size is chosen so that the first frame carries about 20k dots. Frame 0 converges
-from one point (a full still-image run); it is reported apart and left out of the frame
-rate, which is the steady state of the animation loop. The same clip at 640x360 (same dot
-size, so about a quarter of the dots) shows how the stages scale.
+* in this process through :func:`lbganim.pipeline.render_animation`, as ``lbganim video``
+  does it (decode, density, DIS fast flow, advection, LBG iterations, rendering, H.264),
+  with the time of every stage per frame (frame 0, a full convergence from one point, is
+  reported apart) and the share of cells recomputed per frame where the animator reports
+  it (``FrameResult.timings["recomputed"]``: a count of cells);
+* as a user runs it: ``lbganim video clip.mp4 -o out.mp4`` in a fresh process, timed from
+  start-up to the closed file (imports, warm-up, frame 0 and encoding included).
 
-Numba kernels are compiled (or loaded from the cache) and OpenCV / ffmpeg started by a
-small warm-up animation before anything is timed.
+The dot size gives about 20k dots at 720p and 45k at 1080p on the first frame.
+Targets (whole process, 2 cores): >= 12 frames/s at 1280x720 with camera motion, >= 20
+with a static camera, >= 6 at 1920x1080.
 
 Timings on a shared 2-core machine are noisy: per-stage figures are medians over the
-frames (the mean is printed beside them) and the frame rate is 1 / median frame time.
-Target: >= 8 frames per second at 1280x720 with ~20k dots.
+frames (the mean is printed beside them).
 """
 from __future__ import annotations
 
@@ -30,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-TARGET_FPS = 8.0
 DOTS = 20_000
+#: "decode" is the main loop's wait for the next prepared frame; "density" and "flow" run
+#: on the prefetch thread, beside the stippler
 STAGES = ("decode", "density", "flow", "advect", "stipple", "render+encode")
 
 
@@ -55,8 +56,13 @@ def _big_picture(width: int, height: int, seed: int = 0) -> np.ndarray:
     return np.clip(g, 0.0, 1.0)
 
 
-def make_clip(path: Path, width: int, height: int, frames: int, fps: float = 24.0) -> None:
-    """Write ``frames`` frames of a pan + zoom over the big picture as H.264 (not timed)."""
+def make_clip(path: Path, width: int, height: int, frames: int, fps: float = 24.0, *,
+              static: bool = False) -> None:
+    """Write ``frames`` frames of a pan + zoom over the big picture as H.264 (not timed).
+
+    ``static``: a fixed camera instead, with a few dark discs walking across the picture
+    (most of the frame does not change, as in a surveillance or a tripod shot).
+    """
     import cv2
     import imageio_ffmpeg
 
@@ -70,12 +76,17 @@ def make_clip(path: Path, width: int, height: int, frames: int, fps: float = 24.
     for t in range(frames):
         # the view: z output pixels per big-picture pixel, zooming in 0.4 % per frame, its
         # centre panning 3 px right and 1.2 px down (big-picture pixels) per frame
-        z = 0.75 * 1.004 ** t
-        cx, cy = 0.42 * bw + 3.0 * t, 0.45 * bh + 1.2 * t
+        z = 0.75 * (1.0 if static else 1.004 ** t)
+        cx, cy = (0.42 * bw, 0.45 * bh) if static else (0.42 * bw + 3.0 * t, 0.45 * bh + 1.2 * t)
         m = np.array([[z, 0.0, width / 2 - z * cx],
                       [0.0, z, height / 2 - z * cy]], np.float32)
         f = cv2.warpAffine(big, m, (width, height), flags=cv2.INTER_LINEAR,
                            borderMode=cv2.BORDER_REFLECT)
+        if static:
+            for k in range(4):  # walkers: 2-3 px per frame, each its own lane
+                x = int((0.1 + 0.2 * k) * width + (2.0 + 0.3 * k) * t) % width
+                y = int((0.2 + 0.2 * k) * height)
+                cv2.circle(f, (x, y), max(height // 40, 2), 0.1, thickness=-1, lineType=cv2.LINE_AA)
         u8 = (f * 255.0 + 0.5).astype(np.uint8)
         gen.send(np.ascontiguousarray(np.repeat(u8[:, :, None], 3, axis=2)))
     gen.close()
@@ -132,6 +143,20 @@ def stipple_clip(clip: Path, out: Path, dot: float, frames: int | None = None) -
     return dict(size=source.size, stats=stats, wall=wall, src=src_log, frames=anim.log, ap=ap)
 
 
+def whole_process(clip: Path, out: Path, dot: float) -> float:
+    """Seconds of ``lbganim video clip --size dot -o out.mp4`` in a fresh process, from
+    start-up to the closed file (imports, warm-up, frame 0 and encoding included)."""
+    import subprocess
+    import sys
+
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "lbganim", "video", str(clip), "--size", f"{dot:.4f}",
+                        "-o", str(out), "-q"], capture_output=True, text=True, timeout=3600)
+    if p.returncode != 0:
+        raise RuntimeError(f"lbganim video failed: {(p.stderr.strip().splitlines() or ['?'])[-1]}")
+    return time.perf_counter() - t0
+
+
 def warm_up() -> None:
     """Compile / load every kernel and start OpenCV and ffmpeg once, on a tiny animation."""
     from .warmup import warmup
@@ -166,12 +191,16 @@ def report(run: dict, label: str) -> dict:
         "advect": [log[i].get("advect", 0.0) for i in steady],
         "stipple": [log[i].get("stipple", 0.0) for i in steady],
     }
-    # what the loop spent beyond decode and the animator: rendering + handing to the encoder
+    # what the loop spent beyond waiting for the source and the animator: rendering +
+    # handing to the encoder (density and flow run ahead on the prefetch thread)
     per_stage["render+encode"] = [
-        loop[i] - src[i][1] - sum(v for k, v in log[i].items() if k in ("density", "flow", "advect", "stipple"))
+        loop[i] - src[i][1] - sum(v for k, v in log[i].items() if k in ("advect", "stipple"))
         for i in steady if i < len(loop)]
     frame_times = [loop[i] for i in steady if i < len(loop)]
     dots = [log[i]["dots"] for i in range(n)]
+    # share of the cells recomputed per frame, where the animator reports it (an active
+    # set: "recomputed" cells of a frame); every cell otherwise
+    rec = [log[i]["recomputed"] / max(log[i]["dots"], 1) for i in steady if "recomputed" in log[i]]
     cuts = sum(1 for i in steady if log[i]["cut"])
     ap = run["ap"]
     print(f"\n{label}: {w}x{h}, {n} frames, {int(statistics.median(dots))} dots per frame (median), "
@@ -190,6 +219,11 @@ def report(run: dict, label: str) -> dict:
     m, a = _ms(frame_times)
     c, _ = _ms([cpu[i] for i in steady if i < len(cpu)])
     print(f"  {'frame (all)':<15}{m:>10.1f}{a:>10.1f}   (CPU time of all threads: {c:.0f} ms median)")
+    if rec:
+        print(f"  cells recomputed per frame: {100 * statistics.median(rec):.1f} % (median)")
+    else:
+        print("  cells recomputed per frame: 100 % (the animator reports no active set: "
+              "FrameResult.timings['recomputed'] absent)")
     fps_median = 1000.0 / m if m > 0 else math.nan
     total = run["wall"]
     fps_all = n / total if total > 0 else math.nan
@@ -198,15 +232,22 @@ def report(run: dict, label: str) -> dict:
     print(f"  end to end: {fps_median:.1f} frames/s (1 / median frame time), "
           f"{fps_all:.1f} frames/s over the whole render incl. frame 0 and closing the video "
           f"({total:.1f} s; render+encode total {enc_tail:.2f} s)")
-    return dict(median_ms=med, frame_ms=m, fps=fps_median, dots=int(statistics.median(dots)))
+    return dict(median_ms=med, frame_ms=m, fps=fps_median, dots=int(statistics.median(dots)),
+                recomputed=statistics.median(rec) if rec else 1.0)
+
+
+#: (label, width, height, dots, static camera, whole-process target frames/s)
+CLIPS = (("1280x720, camera motion", 1280, 720, 20_000, False, 12.0),
+         ("1280x720, static camera", 1280, 720, 20_000, True, 20.0),
+         ("1920x1080, camera motion", 1920, 1080, 45_000, False, 6.0))
 
 
 def run(quick: bool = False) -> None:
-    """Print the video benchmark (about a minute; ``quick``: a few seconds of frames)."""
+    """Print the video benchmark: per-stage times in this process, then the whole process
+    (``lbganim video`` from start-up to the closed file) on the same clip."""
     import numba
 
-    n720 = 10 if quick else 40
-    n360 = 8 if quick else 30
+    n = 12 if quick else 60
     print("lbganim video benchmark (render_animation: decode -> density -> DIS flow -> advect -> "
           "LBG -> render -> H.264)")
     print(f"numba threads: {numba.get_num_threads()}; timings on a shared machine are noisy: "
@@ -217,24 +258,24 @@ def run(quick: bool = False) -> None:
     from .density import darkness, to_grey
     from .io.frames import open_source
 
-    results = {}
+    rows = []
     with tempfile.TemporaryDirectory(prefix="lbganim-bench-video-") as tmp:
         tmp = Path(tmp)
-        clip = tmp / "clip720.mp4"
-        make_clip(clip, 1280, 720, n720)
-        with open_source(clip, frames=1) as src:
-            first = next(iter(src))[1]
-        rho = darkness(to_grey(first))
-        dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * DOTS))
-        print(f"dot size {dot:.2f} px for about {DOTS} dots at 1280x720")
-        results["720"] = report(stipple_clip(clip, tmp / "out720.mp4", dot), "1280x720")
-        clip360 = tmp / "clip360.mp4"
-        make_clip(clip360, 640, 360, n360)
-        results["360"] = report(stipple_clip(clip360, tmp / "out360.mp4", dot), "640x360 (same dot size)")
-    fps = results["720"]["fps"]
-    verdict = "meets" if fps >= TARGET_FPS else "misses"
-    print(f"\n1280x720 with {results['720']['dots']} dots: {fps:.1f} frames/s, {verdict} the target "
-          f"of >= {TARGET_FPS:g} frames/s")
+        for label, w, h, dots, static, target in CLIPS:
+            clip = tmp / f"clip{w}{'s' if static else ''}.mp4"
+            make_clip(clip, w, h, n, static=static)
+            with open_source(clip, frames=1) as src:
+                first = next(iter(src))[1]
+            rho = darkness(to_grey(first))
+            dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * dots))
+            r = report(stipple_clip(clip, tmp / "out.mp4", dot), f"{label} (dot {dot:.2f} px)")
+            wall = whole_process(clip, tmp / "whole.mp4", dot)
+            print(f"  whole process (lbganim video, fresh process, {n} frames): {wall:.1f} s, "
+                  f"{n / wall:.1f} frames/s (target >= {target:g})")
+            rows.append((label, r["dots"], n / wall, target, r["recomputed"]))
+    print(f"\n{'clip':<28}{'dots':>7}{'whole fps':>11}{'target':>8}{'recomputed':>12}")
+    for label, dots, fps, target, rec in rows:
+        print(f"{label:<28}{dots:>7}{fps:>11.1f}{target:>8g}{100 * rec:>11.0f}%")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,7 +11,9 @@ def add_parser(sub):
         description="Still images: one LBG iteration at 1200x1000 with ~15k points, a 512x512 "
                     "photograph to convergence with ~20k dots, one iteration at four sizes, and the "
                     "first iteration of a fresh process with and without numba's cache. Video: "
-                    "1280x720 frames end to end with the time per stage. Mandelbrot: fractal and "
+                    "1280x720 with camera motion, 1280x720 with a static camera and 1920x1080: the "
+                    "time per stage, the share of cells recomputed per frame and the frames/s of a "
+                    "whole `lbganim video` process. Mandelbrot: fractal and "
                     "stippling time per 1280x720 frame. Prints plain-text tables of medians.",
         formatter_class=C.HelpFormatter)
     p.add_argument("--quick", action="store_true",
