@@ -20,9 +20,12 @@ HOPPER = Path(__file__).parents[1] / "samples" / "hopper.jpg"
 
 
 def _assert_same(got, want, prefix):
-    np.testing.assert_array_equal(got["xy"], want[f"{prefix}_xy"])
-    np.testing.assert_array_equal(got["diameter"], want[f"{prefix}_diameter"])
+    # the same dots with the same ids; positions to 1e-6 px, because the Voronoi kernel
+    # now clips each cell by its neighbours in another order (cached neighbour lists),
+    # which moves the last bits of a vertex (measured: at most 5e-9 px)
     np.testing.assert_array_equal(got["id"], want[f"{prefix}_id"])
+    np.testing.assert_allclose(got["xy"], want[f"{prefix}_xy"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got["diameter"], want[f"{prefix}_diameter"], rtol=0, atol=1e-9)
 
 
 def test_still_points_unchanged(tmp_path):
