@@ -1,13 +1,24 @@
 """Coherent stipple animation (paper section 4.3): the per-frame loop, no file formats.
 
 Frame 0 converges from one point. Every later frame starts from the previous frame's
-dots moved by the forward flow, drops dots that left the picture, and runs a few LBG
-iterations at a fixed wide hysteresis: dots travel with the content, new ones are
-born by splitting only where ink is missing, surplus ones die by removal. A scene cut
-(the flow-compensated difference jumps) re-converges from one point instead.
+dots moved by the forward flow (below ``flow_threshold`` the flow is taken for noise
+and the dots stay), drops dots that left the picture, and runs a few LBG iterations
+on its *active set* (:mod:`lbganim.active`): the cells where the picture moved or
+changed, or the previous frame left something unsettled, and their neighbours. The
+other dots stay exactly where they are and their cells are not computed.
+
+Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
+mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
+where the *regional* tone is off (:mod:`lbganim.tone`): where a neighbourhood's mass
+over its ink leaves [1 - tone_tolerance, 1 + tone_tolerance], its fullest cells
+split or its emptiest lose their dots, by a seeded coin whose odds grow with the
+error. So the tone follows the content (no ghost of a dark object that has left)
+with no churn where it is right. A scene cut (the flow-compensated difference jumps)
+re-converges from one point instead.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -33,6 +44,29 @@ class AnimateParams(P.ParamGroup):
                                             "off cells until the ink matches the tone (else a zoom fades)")
     frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
+    frame_fraction: float = option(1.0, gt=0.0, hi=1.0,
+                                   help="share of the band's split/remove candidates that change per "
+                                        "frame iteration (a seeded coin per cell)")
+    tone_tolerance: float = option(0.08, lo=0.0, hi=1.0,
+                                   help="births/deaths where a neighbourhood's mass/ink ratio is off by "
+                                        "more than this (the tone follows the content)")
+    tone_gain: float = option(0.5, lo=0.0, hi=1.0,
+                              help="share of a neighbourhood's tone error corrected per iteration "
+                                   "(0: no tone-driven births and deaths)")
+    tone_radius: float = option(2.0, gt=0.0, hi=20.0,
+                                help="blur of the regional tone, in dot spacings")
+    active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
+                                         "every frame)")
+    flow_threshold: float = option(0.25, lo=0.0, hi=100.0,
+                                   help="flow below this many pixels is noise: the dots stay put")
+    change_threshold: float = option(0.03, gt=0.0, hi=1.0,
+                                     help="grey change (0..1, averaged over half a dot spacing) since a "
+                                          "place was last worked on that makes it active")
+    move_threshold: float = option(0.1, lo=0.0, hi=100.0,
+                                   help="a dot moved more than this many pixels beyond the flow keeps "
+                                        "its neighbourhood active in the next frame")
+    active_grow: float = option(1.5, lo=0.0, hi=20.0,
+                                help="the active set grows by this many dot spacings (the neighbours)")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
     scene_cut: float = option(0.12, gt=0.0, hi=1.0,
@@ -89,6 +123,10 @@ class FrameResult:
     advected: int = 0  # dots carried in from the previous frame (after dropping leavers)
     difference: float = 0.0  # flow-compensated grey difference to the previous frame
     timings: dict = field(default_factory=dict)
+    #: share of the cells whose statistics the frame's iterations computed (1: all)
+    recomputed: float = 1.0
+    #: dots of the frame's active set at its start (all of them without an active set)
+    active: int = 0
 
 
 def compensated_difference(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray,
@@ -132,24 +170,40 @@ class Animator:
         self.step_counter = 0
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
+        self.grid = None  # lbganim.active.ActiveGrid, made by frame 0
+        self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
 
     # -- state, for resuming -----------------------------------------------------
     def state(self) -> dict:
         """What a points file must hold besides the dots to continue exactly."""
-        return dict(next_id=self.prev.next_id, step_counter=self.step_counter,
-                    size_scale=self.size_scale, differences=np.asarray(self.differences, np.float64))
+        out = dict(next_id=self.prev.next_id, step_counter=self.step_counter,
+                   size_scale=self.size_scale, differences=np.asarray(self.differences, np.float64),
+                   mass_ratio=np.asarray(self.prev.mass_ratio, np.float64),
+                   unsettled=np.asarray(self.unsettled, np.float64).reshape(-1, 2))
+        if self.grid is not None and self.grid.reference is not None:
+            out.update(grid_spacing=np.float64(self.grid.spacing), reference=self.grid.reference)
+        return out
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
         """Continue after a saved frame (its points file and its source frame)."""
         from .stipple import History
 
+        from .active import ActiveGrid
+
+        n = len(points["id"])
         self.prev = Result(xy=points["xy"], diameter=points["diameter"], id=points["id"],
                            width=width, height=height, history=History(),
-                           mass_ratio=np.ones(len(points["id"])), next_id=int(points["next_id"]))
+                           mass_ratio=points.get("mass_ratio", np.ones(n)), next_id=int(points["next_id"]))
         self.step_counter = int(points["step_counter"])
         self.size_scale = float(points["size_scale"])
         self.differences = deque(points["differences"].tolist(), maxlen=10)
         self.prev_grey_u8 = grey_u8
+        self.unsettled = points.get("unsettled", np.asarray(points["xy"])).reshape(-1, 2)
+        if "reference" in points:
+            self.grid = ActiveGrid(width, height, float(points["grid_spacing"]))
+            self.grid.reference = np.asarray(points["reference"], np.float32)
+        else:
+            self.grid = None
 
     # -- the loop ------------------------------------------------------------------
     def density_of(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -181,8 +235,8 @@ class Animator:
                 rho, grey_u8 = self.density_of(frame)
             t["density"] = time.perf_counter() - t0
         if self.prev is None:
-            res = self._converge(rho, size_map, t)
-            out = FrameResult(index, res, cut=False, timings=t)
+            res = self._converge(rho, grey_u8, size_map, t)
+            out = FrameResult(index, res, cut=False, timings=t, active=len(res.xy))
         else:
             out = self._follow(index, rho, grey_u8, size_map, t, flow)
         self.prev = out.result
@@ -195,7 +249,9 @@ class Animator:
         st.size_scale = self.size_scale
         return st
 
-    def _converge(self, rho, size_map, t, next_id=0):
+    def _converge(self, rho, grey_u8, size_map, t, next_id=0):
+        from .active import ActiveGrid
+
         t0 = time.perf_counter()
         st = self._new_stippler(rho, size_map)
         st.next_id = next_id
@@ -204,11 +260,24 @@ class Animator:
         res = st.run()
         self.step_counter = st.step_counter
         self.size_scale = st.size_scale
+        h, w = rho.shape
+        self.grid = ActiveGrid(w, h, math.sqrt(w * h / max(len(res.xy), 1)))
+        self.grid.reset(grey_u8)
+        self.unsettled = np.zeros((0, 2))
         t["stipple"] = time.perf_counter() - t0
         return res
 
+    def is_cut(self, difference: float) -> bool:
+        """Whether the frame starts a new scene: its flow-compensated difference to the
+        previous frame is both large and far above the recent median. (One place, so
+        another source of cuts, e.g. a shot list, can replace it.)"""
+        recent = float(np.median(self.differences)) if self.differences else 0.0
+        return difference > self.ap.scene_cut and difference > self.ap.scene_cut_ratio * recent
+
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
-        prev = self.prev
+        from .flow import sample_flow
+
+        prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
         needs_frames = getattr(self.flow, "needs_frames", True)
         diff = 0.0
@@ -217,38 +286,101 @@ class Animator:
                 flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
                 t["flow"] = time.perf_counter() - t0
             t1 = time.perf_counter()
-            from .flow import advect
-
-            xy = advect(prev.xy, flow)
+            disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
             diff = compensated_difference(self.prev_grey_u8, grey_u8, flow)
-            t["advect"] = time.perf_counter() - t1
         else:
-            xy = self.flow.move(prev.xy, None, None, index - 1)
+            t1 = t0
+            disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
-            t["advect"] = time.perf_counter() - t0
-        recent = float(np.median(self.differences)) if self.differences else 0.0
-        cut = needs_frames and diff > self.ap.scene_cut and diff > self.ap.scene_cut_ratio * recent
+        cut = needs_frames and self.is_cut(diff)
         if not cut:
             self.differences.append(diff)
-        h, w = rho.shape
         if cut:
+            t["advect"] = time.perf_counter() - t1
             self.differences.clear()
-            res = self._converge(rho, size_map, t, next_id=prev.next_id)
-            return FrameResult(index, res, cut=True, difference=diff, timings=t)
+            res = self._converge(rho, grey_u8, size_map, t, next_id=prev.next_id)
+            return FrameResult(index, res, cut=True, difference=diff, timings=t, active=len(res.xy))
+        use_active = ap.active_set and self.grid is not None
+        if use_active:
+            # sub-threshold flow is noise in still areas: those dots do not move at all
+            disp[np.hypot(disp[:, 0], disp[:, 1]) < ap.flow_threshold] = 0.0
+        xy = prev.xy + disp
+        h, w = rho.shape
         keep = inside(xy, w, h)
+        cells = None
+        if use_active:
+            cflow = self.grid.coarse_flow(flow, None if needs_frames else self.flow, index - 1)
+            cells = self.grid.mark(grey_u8, cflow, self.unsettled, flow_threshold=ap.flow_threshold,
+                                   change_threshold=ap.change_threshold, grow=ap.active_grow)
+        t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
         st = self._new_stippler(rho, size_map)
         st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id)
         if len(st.xy) == 0:  # everything left the picture: start again
             st.init_random()
-        lo, hi = self.ap.frame_lower, self.ap.frame_upper
-        for k in range(self.ap.frame_iterations):
+        elif use_active:
+            st.last_diameter = np.asarray(prev.diameter, np.float64)[keep]
+            st.last_ratio = np.asarray(prev.mass_ratio, np.float64)[keep]
+            st.active = self.grid.active_points(cells, st.xy)
+        start_xy, start_ids = st.xy, st.ids
+        n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
+        lo, hi = ap.frame_lower, ap.frame_upper
+        adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
+        for k in range(ap.frame_iterations):
             # the flow moved ink (a zoom spreads the dots): the first iteration also gives
             # births and deaths where the cells are most off, so the tone holds
-            balance = (self.sp.points or "tone") if self.ap.frame_balance and k == 0 else None
-            st.step(lo, hi, balance_to=balance)
-        st.relax(self.ap.frame_relax)
+            balance = (self.sp.points or "tone") if ap.frame_balance and k == 0 else None
+            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=adjust)
+        st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
+        if use_active:
+            self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id, ap.move_threshold)
         t["stipple"] = time.perf_counter() - t0
-        return FrameResult(index, res, advected=int(keep.sum()), difference=diff, timings=t)
+        done = sum(st.history.points)
+        return FrameResult(index, res, advected=int(keep.sum()), difference=diff, timings=t,
+                           recomputed=st.cells_computed / done if done else 0.0, active=n_active)
+
+    def _tone_adjust(self, st: Stippler):
+        """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``
+        for :meth:`Stippler.step`)."""
+        from .kernels.active import tone_decide
+        from .kernels.voronoi import MASS
+        from .stipple import ink
+        from .tone import regional_ratio
+
+        ap = self.ap
+
+        def adjust(decision, stats, target, ids):
+            n = len(st.xy)
+            mass = np.empty(n)
+            dots = np.empty(n)
+            act = st.active if st.active is not None else np.ones(n, bool)
+            if not act.all():
+                # the cells kept as they were: their last mass and ink
+                dots[~act] = ink(st.last_diameter[~act])
+                mass[~act] = st.last_ratio[~act] * dots[~act]
+            mass[act] = stats[:, MASS]
+            dots[act] = target
+            sigma = ap.tone_radius * math.sqrt(st.width * st.height / max(n, 1))
+            regional = regional_ratio(st.xy, mass, dots, st.width, st.height, sigma)[act]
+            tone_decide(decision, np.ascontiguousarray(stats[:, MASS] / target), regional,
+                        np.ascontiguousarray(ids), int(self.sp.seed), int(st.step_counter),
+                        float(ap.tone_tolerance), float(ap.tone_gain))
+
+        return adjust
+
+
+def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
+    """Where a frame's iterations changed something: dots born or moved by more than
+    ``threshold`` (final positions) and dots removed (their start positions)."""
+    order = np.argsort(ids0, kind="stable")
+    sid = ids0[order]
+    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
+    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    moved = ~found
+    if found.any():
+        d = xy1[found] - xy0[order][pos[found]]
+        moved[found] = np.hypot(d[:, 0], d[:, 1]) > threshold
+    dead = ~np.isin(ids0, ids1)
+    return np.concatenate([xy1[moved], xy0[dead]])

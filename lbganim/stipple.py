@@ -105,7 +105,7 @@ def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, heigh
 
 
 def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, counter, *,
-               split=True, remove=True, balance_to=None, fraction=1.0):
+               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None):
     """Algorithm 1's per-cell rule on computed cells: the next points and their ids.
 
     Parameters
@@ -120,6 +120,9 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         at which the mean mass/ink ratio is 1).
     fraction : share of the threshold rule's candidates that do change (a seeded coin
         per cell); 1: all of them, as in Algorithm 1.
+    adjust : callable(decision, stats, target, ids), optional
+        Changes the decisions in place after the threshold rule and the coin, before
+        balancing (an animation's tone-driven births and deaths).
 
     Returns
     -------
@@ -132,6 +135,8 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
                                              bool(split), bool(remove), decision)
     if fraction < 1.0:
         K.thin(decision, stats, ids, int(seed), int(counter), float(fraction))
+    if adjust is not None:
+        adjust(decision, stats, target, ids)
     if balance_to is not None:
         ratio = stats[:, V.MASS] / target
         goal = int(round(ratio.sum())) if balance_to == "tone" else int(balance_to)
@@ -190,6 +195,10 @@ class Stippler:
         self.size_scale = 1.0
         self.history = History()
         self.stats = None
+        # an animation frame may step only some cells (True) while the others keep their
+        # points exactly; None: all. Maintained by step(); needs last_diameter/last_ratio.
+        self.active = None
+        self.cells_computed = 0  # cell statistics computed so far (all or active cells)
         self.set_density(density, size_map=size_map)
 
     # -- density ------------------------------------------------------------------
@@ -255,23 +264,38 @@ class Stippler:
         self.xy = np.ascontiguousarray(xy[keep])
         self.ids = np.ascontiguousarray(ids[keep])
         self.last_diameter = None
+        self.active = None
         floor = int(ids.max()) + 1 if len(ids) else 0
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
 
     # -- one iteration ------------------------------------------------------------
-    def compute_stats(self) -> np.ndarray:
-        """Cell statistics of the current points (float64 (N, N_STATS))."""
+    def compute_stats(self, sites=None) -> np.ndarray:
+        """Cell statistics of the current points (float64 (N, N_STATS)).
+
+        ``sites`` (bool (N,) mask): compute only those cells; the other rows are left
+        unwritten (the cells are still those of the whole point set).
+        """
         n = len(self.xy)
         stats = np.empty((n, V.N_STATS))
         if n == 0:
             self.stats = stats
             return stats
         bucket, gw, gh, start, order = self._buckets()
-        V.cell_stats(self.xy, float(self.width), float(self.height), bucket, gw, gh, start, order,
-                     self.tables, int(self.params.supersampling),
-                     self.tables.shape[2] == V.N_TABLES,
-                     min(n, 8 * numba.get_num_threads()), stats)
+        ss, extra = int(self.params.supersampling), self.tables.shape[2] == V.N_TABLES
+        if sites is None:
+            V.cell_stats(self.xy, float(self.width), float(self.height), bucket, gw, gh, start, order,
+                         self.tables, ss, extra, min(n, 8 * numba.get_num_threads()), stats)
+            self.cells_computed += n
+        else:
+            from .kernels.active import cell_stats_subset
+
+            todo = np.ascontiguousarray(order[sites[order]])  # bucket order: cache locality
+            if len(todo):
+                cell_stats_subset(self.xy, float(self.width), float(self.height), bucket, gw, gh,
+                                  start, order, self.tables, ss, extra, todo,
+                                  min(len(todo), 8 * numba.get_num_threads()), stats)
+            self.cells_computed += len(todo)
         self.stats = stats
         return stats
 
@@ -307,13 +331,18 @@ class Stippler:
                               self.image_variance)
 
     def step(self, lower: float, upper: float, *, split=True, remove=True, balance_to=None,
-             fraction=1.0):
+             fraction=1.0, adjust=None):
         """One LBG iteration; returns (splits, removals, error).
 
         ``balance_to`` ("tone" or a point count) adds splits of the most overfull or
         removals of the emptiest kept cells until the iteration ends with that many
-        points; "tone" is the count at which the mean mass/ink ratio is 1.
+        points; "tone" is the count at which the mean mass/ink ratio is 1. ``adjust``:
+        see :func:`lbg_update`. With ``self.active`` set only those cells are computed
+        and updated (balancing among them), see :meth:`_step_active`.
         """
+        if self.active is not None:
+            return self._step_active(lower, upper, split=split, remove=remove,
+                                     balance_to=balance_to, fraction=fraction, adjust=adjust)
         stats = self.compute_stats()
         n = len(stats)
         if n == 0:
@@ -323,7 +352,7 @@ class Stippler:
         out_xy, out_ids, decision, counts = lbg_update(
             stats, target, lower, upper, self.ids, self.next_id, self.width, self.height,
             self.params.seed, self.step_counter, split=split, remove=remove, balance_to=balance_to,
-            fraction=fraction)
+            fraction=fraction, adjust=adjust)
         err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
         self.step_counter += 1
         splits = int((decision == K.SPLIT).sum())
@@ -335,6 +364,46 @@ class Stippler:
         # parent's), for results that skip a final statistics pass
         self.last_diameter = np.repeat(d, counts)
         self.last_ratio = np.repeat(stats[:, V.MASS] / target, counts)
+        self.stats = None
+        return splits, removals, err
+
+    def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust):
+        """One iteration over the active cells only: the others keep their points, ids,
+        sizes and mass ratios exactly, and their cells are not computed. The new set
+        lists the inactive points first (in their order), then the active cells'
+        output, all of it active."""
+        act = self.active
+        if len(act) != len(self.xy) or self.last_diameter is None or len(self.last_diameter) != len(act):
+            raise LbganimError("an active set needs one flag and one known diameter per point")
+        idx = np.flatnonzero(act)
+        rest = np.flatnonzero(~act)
+        stats = self.compute_stats(sites=act)[idx]
+        n = len(idx)
+        splits = removals = 0
+        err = 0.0
+        if n:
+            d = self.diameters(stats)
+            target = ink(d)
+            out_xy, out_ids, decision, counts = lbg_update(
+                stats, target, lower, upper, self.ids[idx], self.next_id, self.width, self.height,
+                self.params.seed, self.step_counter, split=split, remove=remove,
+                balance_to=balance_to, fraction=fraction, adjust=adjust)
+            err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
+            splits = int((decision == K.SPLIT).sum())
+            removals = int((decision == K.REMOVE).sum())
+            new_d = np.repeat(d, counts)
+            new_r = np.repeat(stats[:, V.MASS] / target, counts)
+        else:
+            out_xy, out_ids = np.zeros((0, 2)), np.zeros(0, np.int64)
+            new_d = new_r = np.zeros(0)
+        self.step_counter += 1
+        self.history.append(len(act), splits, removals, err, lower, upper)
+        self.next_id += splits
+        self.xy = np.concatenate([self.xy[rest], out_xy])
+        self.ids = np.concatenate([self.ids[rest], out_ids])
+        self.last_diameter = np.concatenate([self.last_diameter[rest], new_d])
+        self.last_ratio = np.concatenate([self.last_ratio[rest], new_r])
+        self.active = np.concatenate([np.zeros(len(rest), bool), np.ones(len(out_xy), bool)])
         self.stats = None
         return splits, removals, err
 

@@ -13,7 +13,7 @@ t+1 (estimated from the source, or analytic):
   rendered frames after a blur at dot scale / tone scale, divided by the same measure of
   the input darkness (1: as steady as the input; needs the input frames); the
   ``*_abs`` values are the numerators alone, since a nearly static input makes the
-  ratio's denominator tiny;
+  ratio's denominator tiny (``*_input`` the denominators: over a clip, sum the two);
 * ``tone_error`` - mean |blurred ink - blurred darkness| of frame t+1 (needs the input).
 """
 from __future__ import annotations
@@ -104,9 +104,23 @@ def flicker(prev: dict, nxt: dict, rho_prev, rho_next, flow) -> dict:
         den = _compensated(_blur(rho_prev, sigma), _blur(rho_next, sigma), flow)
         out[name] = num / max(den, 1e-4)
         out[name + "_abs"] = num
-    sigma = max(2.0 * sp, 1.0)
-    out["tone_error"] = float(np.mean(np.abs(_blur(b, sigma) - _blur(rho_next, sigma))))
+        out[name + "_input"] = den
+    out["tone_error"] = tone_error(nxt, rho_next, sigma=max(2.0 * sp, 1.0), ink=b)
     return out
+
+
+def tone_error(points: dict, rho, *, sigma: float | None = None, ink=None) -> float:
+    """Mean |blur(ink) - blur(rho)| at ``sigma`` (default: twice the dot spacing).
+
+    Comparing a video frame with a still of the same frame needs one ``sigma`` for
+    both (the still's spacing), so it can be given; ``ink`` is ``ink_image(points)``
+    when the caller has it already.
+    """
+    a = ink_image(points) if ink is None else ink
+    if sigma is None:
+        sigma = max(2.0 * spacing(points["xy"]), 1.0)
+    rho = np.asarray(rho, np.float32)
+    return float(np.mean(np.abs(_blur(a, sigma) - _blur(rho, sigma))))
 
 
 def summarize(rows: list[dict]) -> dict:
