@@ -8,7 +8,9 @@ On a coarse grid (about half a dot spacing per cell) a frame marks as changed
   rather than the previous frame catches slow fades and sub-threshold drifts too,
   which change little from one frame to the next but add up;
 * where the previous frame's iterations left something unsettled: a dot born or
-  removed, or moved by more than ``move_threshold`` beyond the flow.
+  removed, or moved by more than ``move_threshold`` dot spacings beyond the flow (a
+  Lloyd step of a converged still moves its dots by up to 0.06 spacings: that must
+  not spread from neighbour to neighbour over the whole picture).
 
 The marks grow by ``active_grow`` dot spacings (the neighbouring cells, whose cells
 the changes reshape); the dots under them are the frame's active set. The flow below

@@ -39,9 +39,10 @@ class AnimateParams(P.ParamGroup):
 
     section = "animate"
     frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
-    frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
-    frame_balance: bool = option(True, help="the first iteration of a frame also splits/removes the most "
-                                            "off cells until the ink matches the tone (else a zoom fades)")
+    frame_relax: int = option(1, lo=0, hi=10, help="relaxation-only iterations closing each frame")
+    frame_balance: bool = option(True, help="the last split/remove iteration of a frame also splits/removes "
+                                            "the most off (active) cells until the ink matches the tone "
+                                            "(else a zoom or a fade drifts off it)")
     frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
     frame_fraction: float = option(1.0, gt=0.0, hi=1.0,
@@ -55,6 +56,8 @@ class AnimateParams(P.ParamGroup):
                                    "(0: no tone-driven births and deaths)")
     tone_radius: float = option(2.0, gt=0.0, hi=20.0,
                                 help="blur of the regional tone, in dot spacings")
+    converge_tone: bool = option(True, help="the first frame (and one after a cut) also runs the "
+                                            "frames' tone-driven iterations after converging")
     active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
                                          "every frame)")
     flow_threshold: float = option(0.25, lo=0.0, hi=100.0,
@@ -63,8 +66,9 @@ class AnimateParams(P.ParamGroup):
                                      help="grey change (0..1, averaged over half a dot spacing) since a "
                                           "place was last worked on that makes it active")
     move_threshold: float = option(0.1, lo=0.0, hi=100.0,
-                                   help="a dot moved more than this many pixels beyond the flow keeps "
-                                        "its neighbourhood active in the next frame")
+                                   help="a dot moved more than this many dot spacings beyond the flow "
+                                        "keeps its neighbourhood active in the next frame (a Lloyd step "
+                                        "of a converged still moves dots less than 0.07)")
     active_grow: float = option(1.5, lo=0.0, hi=20.0,
                                 help="the active set grows by this many dot spacings (the neighbours)")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
@@ -258,6 +262,15 @@ class Animator:
         st.size_scale = 1.0
         st.init_random()
         res = st.run()
+        if self.ap.tone_gain > 0 and self.ap.converge_tone:
+            # a still leaves its regions a few per cent off their ink (light ones over,
+            # dark ones under, balanced only as a whole); where nothing changes later
+            # the frames keep that, so the first frame evens it out with the frames' rule
+            adjust = self._tone_adjust(st)
+            for _ in range(self.ap.frame_iterations):
+                st.step(self.ap.frame_lower, self.ap.frame_upper, adjust=adjust)
+            st.relax(self.sp.relax_iterations)
+            res = st.result()
         self.step_counter = st.step_counter
         self.size_scale = st.size_scale
         h, w = rho.shape
@@ -327,15 +340,18 @@ class Animator:
         lo, hi = ap.frame_lower, ap.frame_upper
         adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
         for k in range(ap.frame_iterations):
-            # the flow moved ink (a zoom spreads the dots): the first iteration also gives
-            # births and deaths where the cells are most off, so the tone holds
-            balance = (self.sp.points or "tone") if ap.frame_balance and k == 0 else None
+            # the flow moved ink (a zoom spreads the dots, a fade lightens them): the last
+            # split/remove iteration also gives births and deaths where the cells are most
+            # off, so the count matches the tone (first: the later iterations drift off it)
+            last = k == ap.frame_iterations - 1
+            balance = (self.sp.points or "tone") if ap.frame_balance and last else None
             st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=adjust)
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
         if use_active:
-            self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id, ap.move_threshold)
+            self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
+                                        ap.move_threshold * self.grid.spacing)
         t["stipple"] = time.perf_counter() - t0
         done = sum(st.history.points)
         return FrameResult(index, res, advected=int(keep.sum()), difference=diff, timings=t,

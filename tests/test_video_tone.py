@@ -1,0 +1,322 @@
+"""Video frames that follow their own picture, and work only where it changed.
+
+Every clip is synthetic and small (about 100-200 dots). A frame's tone error is
+:func:`lbganim.metrics.coherence.tone_error` (mean |blur(ink) - blur(rho)| at twice the dot
+spacing); it is compared with the tone error of the same frame stippled as a still image
+(:func:`lbganim.stipple_image`, same parameters and seed), at the still's blur.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from lbganim import stipple_image
+from lbganim.active import ActiveGrid
+from lbganim.animate import AnimateParams, Animator
+from lbganim.density import darkness
+from lbganim.flow import FlowProvider, make_flow
+from lbganim.kernels import lbg as KL
+from lbganim.kernels import voronoi as V
+from lbganim.kernels.active import cell_stats_subset, tone_decide
+from lbganim.metrics import coherence as M
+from lbganim.params import DensityParams, StippleParams
+from lbganim.stipple import Stippler
+from lbganim.tone import regional_ratio
+
+from conftest import smooth_noise
+
+W, H = 96, 72
+SP = StippleParams(size=4.5)  # about 150 dots on a mid-grey picture
+DP = DensityParams()
+
+
+class ExactFlow(FlowProvider):
+    """Hands the animator a known dense flow per frame pair (frame_index -> flow)."""
+
+    name = "exact"
+
+    def __init__(self, flows):
+        self.flows = flows
+
+    def __call__(self, prev, next, frame_index=0):
+        return self.flows[frame_index]
+
+
+def rho_of(u8):
+    return darkness(u8.astype(np.float32) / 255.0, DP)
+
+
+def run(frames, flow, ap=None, sp=SP):
+    anim = Animator(sp, DP, ap or AnimateParams(), flow)
+    return [anim.frame(t, f) for t, f in enumerate(frames)]
+
+
+def points(res):
+    return dict(xy=res.xy, diameter=res.diameter, id=res.id, width=res.width, height=res.height)
+
+
+def ratio_to_still(res, rho, sp=SP):
+    """(tone error of a frame / that of a still of it, the still's points)."""
+    still = points(stipple_image(None, sp, density=rho))
+    sigma = max(2.0 * M.spacing(still["xy"]), 1.0)
+    return M.tone_error(points(res), rho, sigma=sigma) / M.tone_error(still, rho, sigma=sigma), still
+
+
+def smooth(seed, h=H, w=W, lo=0.2, hi=0.8, scale=6.0):
+    g = smooth_noise(np.random.default_rng(seed), h, w, scale)
+    return lo + (hi - lo) * g
+
+
+def u8(grey):
+    return (np.clip(grey, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+
+# --------------------------------------------------------------------------------------------------
+# kernels
+# --------------------------------------------------------------------------------------------------
+
+def test_subset_cells_equal_the_full_pass(rng):
+    rho = smooth_noise(rng, 60, 80)
+    st = Stippler(rho, StippleParams(size=3.0))
+    st.set_points(rng.random((300, 2)) * (80, 60))
+    full = st.compute_stats().copy()
+    sites = rng.random(300) < 0.3
+    part = st.compute_stats(sites=sites)
+    assert np.array_equal(part[sites], full[sites])  # bit-identical: the same per-site kernel
+    assert st.cells_computed == 300 + int(sites.sum())
+    # the kernel writes only the rows it is given
+    stats = np.full_like(full, -7.0)
+    bucket, gw, gh, start, order = st._buckets()
+    todo = np.flatnonzero(sites)
+    cell_stats_subset(st.xy, 80.0, 60.0, bucket, gw, gh, start, order, st.tables, 2, False, todo, 3, stats)
+    assert np.array_equal(stats[todo], full[todo]) and (stats[~sites] == -7.0).all()
+
+
+def test_regional_ratio_known_answers(rng):
+    xy = rng.random((400, 2)) * (100, 80)
+    dots = np.full(400, 12.0)
+    assert np.allclose(regional_ratio(xy, dots, dots, 100, 80, 10.0), 1.0)
+    assert np.allclose(regional_ratio(xy, 0.5 * dots, dots, 100, 80, 10.0), 0.5)
+    # the left half carries twice its ink: far from the seam the ratio is 2, right 1
+    mass = np.where(xy[:, 0] < 50, 2.0, 1.0) * dots
+    r = regional_ratio(xy, mass, dots, 100, 80, 4.0)
+    assert np.allclose(r[xy[:, 0] < 30], 2.0, atol=0.02) and np.allclose(r[xy[:, 0] > 70], 1.0, atol=0.02)
+
+
+def test_tone_decisions_only_outside_the_tolerance():
+    n = 4000
+    ids = np.arange(n, dtype=np.int64)
+    ratio = np.where(ids % 2 == 0, 1.3, 0.7)  # alternately fuller / emptier than the region
+    for regional, expect in ((1.05, None), (0.95, None), (1.3, KL.SPLIT), (0.7, KL.REMOVE)):
+        dec = np.full(n, KL.KEEP, np.int8)
+        tone_decide(dec, ratio * regional, np.full(n, regional), ids, 0, 5, 0.08, 0.5)
+        if expect is None:
+            assert (dec == KL.KEEP).all()
+            continue
+        changed = dec != KL.KEEP
+        assert (dec[changed] == expect).all()
+        # only the cells on the wrong side of their region, with the odds 2 gain |r - 1|
+        cand = (ratio > 1.0) if expect == KL.SPLIT else (ratio < 1.0)
+        assert not changed[~cand].any()
+        assert abs(changed[cand].mean() - 2 * 0.5 * abs(regional - 1)) < 0.03
+        again = np.full(n, KL.KEEP, np.int8)
+        tone_decide(again, ratio * regional, np.full(n, regional), ids, 0, 5, 0.08, 0.5)
+        assert np.array_equal(dec, again)  # seeded
+
+
+# --------------------------------------------------------------------------------------------------
+# the active set
+# --------------------------------------------------------------------------------------------------
+
+def half_moving_clip(n=8, speed=1.5):
+    """Left half an exactly static picture, right half a picture panning right; the exact
+    flow (0 on the left, (speed, 0) on the right)."""
+    left = smooth(3, w=W)
+    big = smooth(4, w=W + int(speed * n) + 8)
+    frames, flows = [], []
+    for t in range(n):
+        g = left.copy()
+        x = np.arange(W // 2, W) + 0.5 - speed * t + 8  # the right half samples the panned picture
+        cols = np.stack([np.interp(x, np.arange(big.shape[1]) + 0.5, big[r]) for r in range(H)])
+        g[:, W // 2:] = cols
+        frames.append(u8(g))
+        f = np.zeros((H, W, 2), np.float32)
+        f[:, W // 2:, 0] = speed
+        flows.append(f)
+    return frames, ExactFlow(flows)
+
+
+def test_static_half_stays_exactly_and_work_follows_the_moving_half():
+    frames, flow = half_moving_clip()
+    ap = AnimateParams()
+    results = run(frames, flow, ap)
+    spacing = math.sqrt(W * H / len(results[0].result.xy))
+    # the growth around the moving half, and around the dots it unsettled at its edge
+    margin = (2 * ap.active_grow + 1.0) * spacing
+    for a, b in zip(results, results[1:]):
+        pa, pb = a.result, b.result
+        far = pa.xy[:, 0] < W / 2 - margin
+        assert far.sum() > 0.2 * len(pa.xy)
+        order = np.argsort(pb.id)
+        pos = np.searchsorted(pb.id[order], pa.id[far])
+        assert np.array_equal(pb.id[order][pos], pa.id[far]), "a static dot lost its id"
+        assert np.array_equal(pb.xy[order][pos], pa.xy[far]), "a static dot moved"  # residual 0
+        # the recomputed cells are those of the moving half and its neighbours
+        moving = int((pa.xy[:, 0] >= W / 2).sum())
+        near = int((pa.xy[:, 0] >= W / 2 - margin).sum())
+        assert moving <= b.active <= near, (moving, b.active, near)
+        assert b.recomputed == pytest.approx(b.active / len(pa.xy), abs=0.06)
+    # the moving half keeps today's coherence: ids survive, dots sit where the flow puts them
+    for a, b in zip(results, results[1:]):
+        moved = a.result.xy + flow.flows[0][0, 0] * (a.result.xy[:, :1] >= W / 2)
+        r = M.pair(points(a.result), points(b.result), moved=moved)
+        assert r["survival"] >= 0.95 and r["residual_median"] <= 0.1, r
+
+
+def test_active_set_against_every_cell_every_frame():
+    frames, flow = half_moving_clip(n=8)
+    on = run(frames, flow, AnimateParams(active_set=True))
+    off = run(frames, flow, AnimateParams(active_set=False))
+    for a, b, f in zip(on[1:], off[1:], frames[1:]):
+        rho = rho_of(f)
+        ta, tb = M.tone_error(points(a.result), rho), M.tone_error(points(b.result), rho)
+        assert ta <= 1.15 * tb + 0.003, (ta, tb)
+        assert a.recomputed < 0.8 and b.recomputed == 1.0
+    for res in (on, off):
+        for a, b in zip(res, res[1:]):
+            moved = a.result.xy + flow.flows[0][0, 0] * (a.result.xy[:, :1] >= W / 2)
+            r = M.pair(points(a.result), points(b.result), moved=moved)
+            assert r["survival"] >= 0.95 and r["residual_median"] <= 0.1
+
+
+def test_reproducible_and_independent_of_the_thread_count():
+    frames, flow = half_moving_clip(n=5)
+    first = run(frames, flow)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        single = run(frames, flow)
+    finally:
+        numba.set_num_threads(threads)
+    again = run(frames, flow)
+    for a, b, c in zip(first, single, again):
+        for other in (b, c):
+            assert np.array_equal(a.result.xy, other.result.xy)
+            assert np.array_equal(a.result.id, other.result.id)
+            assert np.array_equal(a.result.diameter, other.result.diameter)
+
+
+def test_grid_marks_changes_since_last_worked_on():
+    grid = ActiveGrid(W, H, 6.0)
+    g = np.full((H, W), 128, np.uint8)
+    grid.reset(g)
+    none = np.zeros((grid.gh, grid.gw, 2), np.float32)
+    kw = dict(flow_threshold=0.25, change_threshold=0.03, grow=0.0)
+    assert not grid.mark(g, none, np.zeros((0, 2)), **kw).any()
+    # a slow fade: each frame changes less than the threshold, but it adds up
+    marks = [grid.mark(np.full((H, W), 128 - 3 * k, np.uint8), none, np.zeros((0, 2)), **kw).all()
+             for k in range(1, 6)]
+    assert marks == [False, False, True, False, False]  # 9/255 > 0.03; then a new reference
+    # sub-threshold flow is noise, above it the content moves
+    along = np.zeros_like(none)
+    along[..., 0] = 1.0
+    assert not grid.mark(np.full((H, W), 116, np.uint8), 0.2 * along, np.zeros((0, 2)), **kw).any()
+    assert grid.mark(np.full((H, W), 116, np.uint8), 0.3 * along, np.zeros((0, 2)), **kw).all()
+    # an unsettled dot marks its cell, grown by its neighbours
+    m = grid.mark(np.full((H, W), 116, np.uint8), none, np.array([[48.0, 36.0]]), **dict(kw, grow=1.0))
+    assert m.sum() == pytest.approx(math.pi * (6.0 / grid.sx) ** 2, rel=0.5) and m.ravel()[
+        grid.cell_of(np.array([[48.0, 36.0]]))].all()
+
+
+# --------------------------------------------------------------------------------------------------
+# tone follows the content
+# --------------------------------------------------------------------------------------------------
+
+def disc(cx, cy, r, h=H, w=W):
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    return np.clip(r + 0.5 - np.hypot(x - cx, y - cy), 0.0, 1.0)
+
+
+def test_dark_object_leaves_during_a_pan():
+    """A dark disc leaves the picture to the right while the camera pans slowly over a
+    light picture; the flow is estimated (DIS), so it is imperfect at the disc's edge.
+    (128 x 96 with about 380 dots: with fewer, a still's own tone error is too noisy a yardstick.)"""
+    n, w, h = 14, 128, 96
+    sp = StippleParams(size=3.5)
+    bg_big = smooth(5, h=h, w=w + 2 * n, lo=0.6, hi=0.92)
+    frames = []
+    for t in range(n):
+        bg = bg_big[:, 2 * n - 2 * t: 2 * n - 2 * t + w]  # the picture moves 2 px right a frame
+        frames.append(u8(bg * (1.0 - 0.85 * disc(70 + 5 * t, 48, 20, h, w))))  # the disc 5 px
+    results = run(frames, make_flow("dis-fast"), sp=sp)
+    old = run(frames, make_flow("dis-fast"), AnimateParams(active_set=False, tone_gain=0.0, frame_relax=0),
+              sp=sp)
+    gone = disc(70, 48, 18, h, w) > 0.5  # where the disc was at the start: light at the end
+    old_ratios = []
+    for t in range(1, n):
+        rho = rho_of(frames[t])
+        r, still = ratio_to_still(results[t].result, rho, sp)
+        sigma = max(2.0 * M.spacing(still["xy"]), 1.0)
+        old_ratios.append(M.tone_error(points(old[t].result), rho, sigma=sigma)
+                          / M.tone_error(still, rho, sigma=sigma))
+        assert r <= 1.25, (t, r)
+    # the wide band alone leaves the ghost: the check discriminates
+    assert max(old_ratios) > 1.25, old_ratios
+
+    def count(xy):
+        i = np.clip(xy[:, 1].astype(int), 0, h - 1)
+        j = np.clip(xy[:, 0].astype(int), 0, w - 1)
+        return int(gone[i, j].sum())
+
+    last = results[-1].result
+    assert count(last.xy) <= count(still["xy"]) + 1, (count(last.xy), count(still["xy"]))
+
+
+def test_fade_from_dark_to_light():
+    """A still picture fades from dark to light (the ink falls to a quarter in 12 frames)."""
+    n, w, h = 12, 128, 96
+    sp = StippleParams(size=3.5)
+    pic = smooth(6, h=h, w=w, lo=0.6, hi=0.95)
+    frames = [u8(pic * (1 - 0.85 * (1 - t / (n - 1)))) for t in range(n)]
+    flows = ExactFlow([np.zeros((h, w, 2), np.float32)] * n)
+    results = run(frames, flows, sp=sp)
+    old = run(frames, flows, AnimateParams(active_set=False, tone_gain=0.0, frame_relax=0), sp=sp)
+    worst_old = 0.0
+    for t in range(1, n):
+        rho = rho_of(frames[t])
+        r, still = ratio_to_still(results[t].result, rho, sp)
+        assert r <= 1.25, (t, r)
+        # where the picture became light no more dots remain than a still has
+        assert len(results[t].result.xy) <= len(still["xy"]) + 2
+        sigma = max(2.0 * M.spacing(still["xy"]), 1.0)
+        worst_old = max(worst_old, M.tone_error(points(old[t].result), rho, sigma=sigma)
+                        / M.tone_error(still, rho, sigma=sigma))
+    assert worst_old > 1.25, worst_old
+
+
+def test_long_slow_motion_does_not_drift():
+    """300 frames of a slow pan (0.3 px a frame, just above the flow threshold) over a fixed
+    picture, with the exact flow: the tone error stays near a still's, with no upward trend."""
+    n, w, h, speed = 300, 64, 48, 0.3
+    big = smooth(7, h=h, w=w + int(speed * n) + 4)
+    xs = np.arange(big.shape[1]) + 0.5
+    frames = []
+    for t in range(n):
+        x = np.arange(w) + 0.5 + speed * (n - t)
+        frames.append(u8(np.stack([np.interp(x, xs, big[r]) for r in range(h)])))
+    flows = ExactFlow([np.full((h, w, 2), (speed, 0.0), np.float32)] * n)
+    sp = StippleParams(size=3.5)
+    anim = Animator(sp, DP, AnimateParams(), flows)
+    errors, ratios = [], []
+    for t, f in enumerate(frames):
+        res = anim.frame(t, f).result
+        rho = rho_of(f)
+        errors.append(M.tone_error(points(res), rho))
+        if t % 60 == 59:
+            ratios.append(ratio_to_still(res, rho, sp)[0])
+    assert max(ratios) <= 1.25, ratios
+    first, last = np.mean(errors[10:60]), np.mean(errors[-50:])
+    assert last <= 1.1 * first, (first, last)
