@@ -56,8 +56,6 @@ class AnimateParams(P.ParamGroup):
                                    "(0: no tone-driven births and deaths)")
     tone_radius: float = option(2.0, gt=0.0, hi=20.0,
                                 help="blur of the regional tone, in dot spacings")
-    converge_tone: bool = option(True, help="the first frame (and one after a cut) also runs the "
-                                            "frames' tone-driven iterations after converging")
     active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
                                          "every frame)")
     flow_threshold: float = option(0.25, lo=0.0, hi=100.0,
@@ -262,15 +260,6 @@ class Animator:
         st.size_scale = 1.0
         st.init_random()
         res = st.run()
-        if self.ap.tone_gain > 0 and self.ap.converge_tone:
-            # a still leaves its regions a few per cent off their ink (light ones over,
-            # dark ones under, balanced only as a whole); where nothing changes later
-            # the frames keep that, so the first frame evens it out with the frames' rule
-            adjust = self._tone_adjust(st)
-            for _ in range(self.ap.frame_iterations):
-                st.step(self.ap.frame_lower, self.ap.frame_upper, adjust=adjust)
-            st.relax(self.sp.relax_iterations)
-            res = st.result()
         self.step_counter = st.step_counter
         self.size_scale = st.size_scale
         h, w = rho.shape
