@@ -40,7 +40,7 @@ class AnimateParams(P.ParamGroup):
     section = "animate"
     frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
     frame_relax: int = option(1, lo=0, hi=10, help="relaxation-only iterations closing each frame")
-    frame_balance: bool = option(True, help="the last split/remove iteration of a frame also splits/removes "
+    frame_balance: bool = option(True, help="the last-but-one split/remove iteration of a frame also splits/removes "
                                             "the most off (active) cells until the ink matches the tone "
                                             "(else a zoom or a fade drifts off it)")
     frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
@@ -329,11 +329,13 @@ class Animator:
         lo, hi = ap.frame_lower, ap.frame_upper
         adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
         for k in range(ap.frame_iterations):
-            # the flow moved ink (a zoom spreads the dots, a fade lightens them): the last
-            # split/remove iteration also gives births and deaths where the cells are most
-            # off, so the count matches the tone (first: the later iterations drift off it)
-            last = k == ap.frame_iterations - 1
-            balance = (self.sp.points or "tone") if ap.frame_balance and last else None
+            # the flow moved ink (a zoom spreads the dots, a fade lightens them): the
+            # last-but-one split/remove iteration also gives births and deaths where the
+            # cells are most off, so the count matches the tone (at the first one the
+            # count drifts off again in a fade; at the last, neighbouring removals leave
+            # holes that no iteration splits)
+            at = k == max(ap.frame_iterations - 2, 0)
+            balance = (self.sp.points or "tone") if ap.frame_balance and at else None
             st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=adjust)
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
