@@ -39,7 +39,7 @@ class AnimateParams(P.ParamGroup):
 
     section = "animate"
     frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
-    frame_relax: int = option(1, lo=0, hi=10, help="relaxation-only iterations closing each frame")
+    frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
     frame_balance: bool = option(True, help="the last-but-one split/remove iteration of a frame also splits/removes "
                                             "the most off (active) cells until the ink matches the tone "
                                             "(else a zoom or a fade drifts off it)")
