@@ -54,7 +54,7 @@ class AnimateParams(P.ParamGroup):
     tone_gain: float = option(0.5, lo=0.0, hi=1.0,
                               help="share of a neighbourhood's tone error corrected per iteration "
                                    "(0: no tone-driven births and deaths)")
-    tone_radius: float = option(2.0, gt=0.0, hi=20.0,
+    tone_radius: float = option(1.75, gt=0.0, hi=20.0,
                                 help="blur of the regional tone, in dot spacings")
     active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
                                          "every frame)")
@@ -334,9 +334,12 @@ class Animator:
             # cells are most off, so the count matches the tone (at the first one the
             # count drifts off again in a fade; at the last, neighbouring removals leave
             # holes that no iteration splits)
-            at = k == max(ap.frame_iterations - 2, 0)
-            balance = (self.sp.points or "tone") if ap.frame_balance and at else None
-            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=adjust)
+            at = max(ap.frame_iterations - 2, 0)
+            balance = (self.sp.points or "tone") if ap.frame_balance and k == at else None
+            # after the balance only the band acts (it splits the cells a removal left
+            # too large); the tone rule would move the count off the balance again
+            tone = adjust if not (ap.frame_balance and k > at) else None
+            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=tone)
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
