@@ -1,15 +1,26 @@
 """Coherent stipple animation (paper section 4.3): the per-frame loop, no file formats.
 
 Frame 0 converges from one point. Every later frame starts from the previous frame's
-dots moved by the forward flow, drops dots that left the picture, and runs a few LBG
-iterations at a fixed wide hysteresis: dots travel with the content, new ones are
-born by splitting only where ink is missing, surplus ones die by removal. A scene cut
-(found by :class:`lbganim.shots.CutDetector`, or given) re-converges from one point
-instead, with ids and randomness that depend on the seed and the cut's frame index only
-(:func:`lbganim.shots.shot_origin`), so every shot can be rendered on its own.
+dots moved by the forward flow (below ``flow_threshold`` the flow is taken for noise
+and the dots stay), drops dots that left the picture, and runs a few LBG iterations
+on its *active set* (:mod:`lbganim.active`): the cells where the picture moved or
+changed, or the previous frame left something unsettled, and their neighbours. The
+other dots stay exactly where they are and their cells are not computed.
+
+Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
+mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
+where the *regional* tone is off (:mod:`lbganim.tone`): where a neighbourhood's mass
+over its ink leaves [1 - tone_tolerance, 1 + tone_tolerance], its fullest cells
+split or its emptiest lose their dots, by a seeded coin whose odds grow with the
+error. So the tone follows the content (no ghost of a dark object that has left)
+with no churn where it is right. A scene cut (found by :class:`lbganim.shots.CutDetector`,
+or given) re-converges from one point instead, with ids and randomness that depend on
+the seed and the cut's frame index only (:func:`lbganim.shots.shot_origin`), so every
+shot can be rendered on its own.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -65,6 +76,10 @@ class FrameResult:
     advected: int = 0  # dots carried in from the previous frame (after dropping leavers)
     difference: float = 0.0  # cut score against the previous frame (lbganim.shots.cut_score)
     timings: dict = field(default_factory=dict)
+    #: share of the cells whose statistics the frame's iterations computed (1: all)
+    recomputed: float = 1.0
+    #: dots of the frame's active set at its start (all of them without an active set)
+    active: int = 0
 
 
 def compensated_difference(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray,
@@ -109,24 +124,40 @@ class Animator:
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
         self._smap = None
+        self.grid = None  # lbganim.active.ActiveGrid, made by frame 0
+        self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
 
     # -- state, for resuming -----------------------------------------------------
     def state(self) -> dict:
         """What a points file must hold besides the dots to continue exactly."""
-        return dict(next_id=self.prev.next_id, step_counter=self.step_counter,
-                    size_scale=self.size_scale, differences=self.detector.state())
+        out = dict(next_id=self.prev.next_id, step_counter=self.step_counter,
+                   size_scale=self.size_scale, differences=self.detector.state(),
+                   mass_ratio=np.asarray(self.prev.mass_ratio, np.float64),
+                   unsettled=np.asarray(self.unsettled, np.float64).reshape(-1, 2))
+        if self.grid is not None and self.grid.reference is not None:
+            out.update(grid_spacing=np.float64(self.grid.spacing), reference=self.grid.reference)
+        return out
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
         """Continue after a saved frame (its points file and its source frame)."""
         from .stipple import History
 
+        from .active import ActiveGrid
+
+        n = len(points["id"])
         self.prev = Result(xy=points["xy"], diameter=points["diameter"], id=points["id"],
                            width=width, height=height, history=History(),
-                           mass_ratio=np.ones(len(points["id"])), next_id=int(points["next_id"]))
+                           mass_ratio=points.get("mass_ratio", np.ones(n)), next_id=int(points["next_id"]))
         self.step_counter = int(points["step_counter"])
         self.size_scale = float(points["size_scale"])
         self.detector.restore(points["differences"], grey_u8)
         self.prev_grey_u8 = grey_u8
+        self.unsettled = points.get("unsettled", np.asarray(points["xy"])).reshape(-1, 2)
+        if "reference" in points:
+            self.grid = ActiveGrid(width, height, float(points["grid_spacing"]))
+            self.grid.reference = np.asarray(points["reference"], np.float32)
+        else:
+            self.grid = None
 
     # -- the loop ------------------------------------------------------------------
     def density_of(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,8 +191,9 @@ class Animator:
         if getattr(self.flow, "needs_frames", True):
             cut, score = self.detector.update(grey_u8, cut)
         if self.prev is None or cut:
-            res = self._converge(rho, size_map, t, first=index)
-            out = FrameResult(index, res, cut=self.prev is not None, difference=score, timings=t)
+            res = self._converge(rho, grey_u8, size_map, t, first=index)
+            out = FrameResult(index, res, cut=self.prev is not None, difference=score, timings=t,
+                              active=len(res.xy))
         else:
             out = self._follow(index, rho, grey_u8, size_map, t, flow)
             out.difference = score
@@ -185,7 +217,9 @@ class Animator:
             self._smap = load_map(self.sp.size_map, shape)
         return self._smap
 
-    def _converge(self, rho, size_map, t, first=0):
+    def _converge(self, rho, grey_u8, size_map, t, first=0):
+        from .active import ActiveGrid
+
         t0 = time.perf_counter()
         origin = shot_origin(first)
         if self.prev is not None and self.prev.next_id > origin:
@@ -199,40 +233,118 @@ class Animator:
         res = st.run()
         self.step_counter = st.step_counter
         self.size_scale = st.size_scale
+        h, w = rho.shape
+        self.grid = ActiveGrid(w, h, math.sqrt(w * h / max(len(res.xy), 1)))
+        self.grid.reset(grey_u8)
+        self.unsettled = np.zeros((0, 2))
         t["stipple"] = time.perf_counter() - t0
         return res
 
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
-        prev = self.prev
+        from .flow import sample_flow
+
+        prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
-        if getattr(self.flow, "needs_frames", True):
+        needs_frames = getattr(self.flow, "needs_frames", True)
+        if needs_frames:
             if flow is None:
                 flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
                 t["flow"] = time.perf_counter() - t0
             t1 = time.perf_counter()
-            from .flow import advect
-
-            xy = advect(prev.xy, flow)
-            t["advect"] = time.perf_counter() - t1
+            disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
         else:
-            xy = self.flow.move(prev.xy, None, None, index - 1)
+            t1 = t0
+            disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
-            t["advect"] = time.perf_counter() - t0
+        use_active = ap.active_set and self.grid is not None
+        if use_active:
+            # sub-threshold flow is noise in still areas: those dots do not move at all
+            disp[np.hypot(disp[:, 0], disp[:, 1]) < ap.flow_threshold] = 0.0
+        xy = prev.xy + disp
         h, w = rho.shape
         keep = inside(xy, w, h)
+        cells = None
+        if use_active:
+            cflow = self.grid.coarse_flow(flow, None if needs_frames else self.flow, index - 1)
+            cells = self.grid.mark(grey_u8, cflow, self.unsettled, flow_threshold=ap.flow_threshold,
+                                   change_threshold=ap.change_threshold, grow=ap.active_grow)
+        t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
         st = self._new_stippler(rho, size_map)
         st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id)
         if len(st.xy) == 0:  # everything left the picture: start again
             st.init_random()
-        lo, hi = self.ap.frame_lower, self.ap.frame_upper
-        for k in range(self.ap.frame_iterations):
-            # the flow moved ink (a zoom spreads the dots): the first iteration also gives
-            # births and deaths where the cells are most off, so the tone holds
-            balance = (self.sp.points or "tone") if self.ap.frame_balance and k == 0 else None
-            st.step(lo, hi, balance_to=balance)
-        st.relax(self.ap.frame_relax)
+        elif use_active:
+            st.last_diameter = np.asarray(prev.diameter, np.float64)[keep]
+            st.last_ratio = np.asarray(prev.mass_ratio, np.float64)[keep]
+            st.active = self.grid.active_points(cells, st.xy)
+        start_xy, start_ids = st.xy, st.ids
+        n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
+        lo, hi = ap.frame_lower, ap.frame_upper
+        adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
+        for k in range(ap.frame_iterations):
+            # the flow moved ink (a zoom spreads the dots, a fade lightens them): the
+            # last-but-one split/remove iteration also gives births and deaths where the
+            # cells are most off, so the count matches the tone (at the first one the
+            # count drifts off again in a fade; at the last, neighbouring removals leave
+            # holes that no iteration splits)
+            at = max(ap.frame_iterations - 2, 0)
+            balance = (self.sp.points or "tone") if ap.frame_balance and k == at else None
+            # after the balance only the band acts (it splits the cells a removal left
+            # too large); the tone rule would move the count off the balance again
+            tone = adjust if not (ap.frame_balance and k > at) else None
+            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=tone)
+        st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
+        if use_active:
+            self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
+                                        ap.move_threshold * self.grid.spacing)
         t["stipple"] = time.perf_counter() - t0
-        return FrameResult(index, res, advected=int(keep.sum()), timings=t)
+        done = sum(st.history.points)
+        return FrameResult(index, res, advected=int(keep.sum()), timings=t,
+                           recomputed=st.cells_computed / done if done else 0.0, active=n_active)
+
+    def _tone_adjust(self, st: Stippler):
+        """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``
+        for :meth:`Stippler.step`)."""
+        from .kernels.active import tone_decide
+        from .kernels.voronoi import MASS
+        from .stipple import ink
+        from .tone import regional_ratio
+
+        ap = self.ap
+
+        def adjust(decision, stats, target, ids):
+            n = len(st.xy)
+            mass = np.empty(n)
+            dots = np.empty(n)
+            act = st.active if st.active is not None else np.ones(n, bool)
+            if not act.all():
+                # the cells kept as they were: their last mass and ink
+                dots[~act] = ink(st.last_diameter[~act])
+                mass[~act] = st.last_ratio[~act] * dots[~act]
+            mass[act] = stats[:, MASS]
+            dots[act] = target
+            sigma = ap.tone_radius * math.sqrt(st.width * st.height / max(n, 1))
+            regional = regional_ratio(st.xy, mass, dots, st.width, st.height, sigma)[act]
+            tone_decide(decision, np.ascontiguousarray(stats[:, MASS] / target), regional,
+                        np.ascontiguousarray(ids), int(self.sp.seed), int(st.step_counter),
+                        float(ap.tone_tolerance), float(ap.tone_gain))
+
+        return adjust
+
+
+def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
+    """Where a frame's iterations changed something: dots born or moved by more than
+    ``threshold`` (final positions) and dots removed (their start positions)."""
+    order = np.argsort(ids0, kind="stable")
+    sid = ids0[order]
+    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
+    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    moved = ~found
+    if found.any():
+        d = xy1[found] - xy0[order][pos[found]]
+        moved[found] = np.hypot(d[:, 0], d[:, 1]) > threshold
+    dead = ~np.isin(ids0, ids1)
+    return np.concatenate([xy1[moved], xy0[dead]])

@@ -207,10 +207,35 @@ class AnimateParams(ParamGroup):
     section = "animate"
     frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
     frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
-    frame_balance: bool = option(True, help="the first iteration of a frame also splits/removes the most "
-                                            "off cells until the ink matches the tone (else a zoom fades)")
+    frame_balance: bool = option(True, help="the last-but-one split/remove iteration of a frame also splits/removes "
+                                            "the most off (active) cells until the ink matches the tone "
+                                            "(else a zoom or a fade drifts off it)")
     frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
+    frame_fraction: float = option(1.0, gt=0.0, hi=1.0,
+                                   help="share of the band's split/remove candidates that change per "
+                                        "frame iteration (a seeded coin per cell)")
+    tone_tolerance: float = option(0.08, lo=0.0, hi=1.0,
+                                   help="births/deaths where a neighbourhood's mass/ink ratio is off by "
+                                        "more than this (the tone follows the content)")
+    tone_gain: float = option(0.5, lo=0.0, hi=1.0,
+                              help="share of a neighbourhood's tone error corrected per iteration "
+                                   "(0: no tone-driven births and deaths)")
+    tone_radius: float = option(1.75, gt=0.0, hi=20.0,
+                                help="blur of the regional tone, in dot spacings")
+    active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
+                                         "every frame)")
+    flow_threshold: float = option(0.25, lo=0.0, hi=100.0,
+                                   help="flow below this many pixels is noise: the dots stay put")
+    change_threshold: float = option(0.03, gt=0.0, hi=1.0,
+                                     help="grey change (0..1, averaged over half a dot spacing) since a "
+                                          "place was last worked on that makes it active")
+    move_threshold: float = option(0.1, lo=0.0, hi=100.0,
+                                   help="a dot moved more than this many dot spacings beyond the flow "
+                                        "keeps its neighbourhood active in the next frame (a Lloyd step "
+                                        "of a converged still moves dots less than 0.07)")
+    active_grow: float = option(1.5, lo=0.0, hi=20.0,
+                                help="the active set grows by this many dot spacings (the neighbours)")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
     scene_cut: float = option(0.04, gt=0.0, hi=1.0,

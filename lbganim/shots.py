@@ -12,7 +12,9 @@ thumbnail pixel of the new frame that lies inside the [min, max] range of the pr
 frame's 3x3 neighbourhood is explained by motion of up to one thumbnail pixel (the
 downscale factor in input pixels: 15 px on a 960-wide video); what lies outside is the
 score, the mean distance outside that range in grey units (0..1), averaged over both
-directions. Measured: translations, rotations and zooms of textures 0.0004-0.011, real
+directions. The new thumbnail's mean and contrast are matched to the previous one's
+first, so a fade or an exposure change is no cut (a 12-frame fade to a quarter of the
+ink scored 0.06 a frame before, above the threshold). Measured: translations, rotations and zooms of textures 0.0004-0.011, real
 footage (a highway drive, a crowd) at most 0.002, unrelated textures or scenes 0.11-0.23.
 
 **Decision.** A cut when the score exceeds ``scene_cut`` and ``scene_cut_ratio`` times the
@@ -39,6 +41,8 @@ from .errors import LbganimError
 
 #: width of the thumbnails the detector compares (height keeps the aspect ratio)
 THUMB_WIDTH = 64
+#: thumbnails flatter than this (grey standard deviation) are matched by their mean only
+TONE_STD_MIN = 1e-3
 #: scores of the current shot whose median is the reference for the ratio test
 HISTORY = 10
 #: ids and step counters of a shot starting at input frame f begin at f * SHOT_STRIDE
@@ -64,13 +68,27 @@ def thumbnail(grey_u8: np.ndarray) -> np.ndarray:
     return small.astype(np.float32) * np.float32(1.0 / 255.0)
 
 
-def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
-    """Mean grey distance (0..1) of each thumbnail outside the other's 3x3 [min, max] range.
+def match_tone(ref: np.ndarray, pic: np.ndarray) -> np.ndarray:
+    """``pic`` with the mean and standard deviation of ``ref`` (a global gain and offset):
+    a fade or an exposure change is no change of the picture's structure."""
+    mr, mp = float(ref.mean(dtype=np.float64)), float(pic.mean(dtype=np.float64))
+    sr, sp = float(ref.std(dtype=np.float64)), float(pic.std(dtype=np.float64))
+    gain = sr / sp if sp > TONE_STD_MIN and sr > TONE_STD_MIN else 1.0
+    if gain == 1.0 and mp == mr:
+        return pic
+    return ((pic - np.float32(mp)) * np.float32(gain) + np.float32(mr)).astype(np.float32)
 
-    Zero for any motion of up to one thumbnail pixel; large when the pictures are unrelated.
+
+def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
+    """Mean grey distance (0..1) of each thumbnail outside the other's 3x3 [min, max] range,
+    after matching the new thumbnail's mean and contrast to the previous one's.
+
+    Zero for any motion of up to one thumbnail pixel and for a global fade; large when
+    the pictures are unrelated.
     """
     import cv2
 
+    next_ = match_tone(prev, next_)
     k = np.ones((3, 3), np.uint8)
 
     def outside(a, b):

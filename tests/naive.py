@@ -112,6 +112,12 @@ def cut_score_reference(a, b):
                 total += max(v - float(win.max()), float(win.min()) - v, 0.0)
         return total / (h * w)
 
+    # the new picture's mean and contrast matched to the previous one's (a fade is no cut)
+    ma, mb, sa, sb = float(np.mean(a, dtype=np.float64)), float(np.mean(b, dtype=np.float64)), \
+        float(np.std(a, dtype=np.float64)), float(np.std(b, dtype=np.float64))
+    gain = sa / sb if sa > 1e-3 and sb > 1e-3 else 1.0
+    b = [[(float(v) - mb) * gain + ma for v in row] for row in b]
+    b = np.asarray(b)
     return 0.5 * (outside(a, b) + outside(b, a))
 
 

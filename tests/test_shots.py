@@ -38,8 +38,11 @@ def test_cut_score_matches_reference(rng):
     b = np.clip(a + rng.normal(0, 0.3, a.shape), 0, 1).astype(np.float32)
     assert cut_score(a, b) == pytest.approx(cut_score_reference(a, b), abs=1e-6)
     assert cut_score(a, a) == 0.0
-    # known answer: flat pictures 0.3 apart
-    assert cut_score(np.full((4, 5), 0.2, np.float32), np.full((4, 5), 0.5, np.float32)) == pytest.approx(0.3)
+    # known answers: flat pictures 0.3 apart differ in tone only; a flat picture after a
+    # checkerboard of 0.2 / 0.6 lies 0.2 outside each 3x3 range of the other, on every pixel
+    assert cut_score(np.full((4, 5), 0.2, np.float32), np.full((4, 5), 0.5, np.float32)) == 0.0
+    board = np.where(np.indices((4, 6)).sum(0) % 2 == 0, 0.2, 0.6).astype(np.float32)
+    assert cut_score(board, np.full((4, 6), 0.4, np.float32)) == pytest.approx(0.1)
 
 
 def test_thumbnail_size_and_range():
@@ -62,17 +65,30 @@ def test_motion_is_no_cut(motion):
     assert max(scores) < AP.scene_cut / 3  # far from the threshold
 
 
-def test_hard_cuts_found_and_ratio_rule():
+def test_hard_cuts_found_and_ratio_rule(monkeypatch):
     frames, cuts = cut_clip((4, 3, 5, 2))
     assert detect_cuts(enumerate(frames), AP)[0] == cuts
-    # the ratio rule, on flat pictures (score = the grey step): steps of 0.02 build the shot's
-    # median; a step of 0.05 passes the threshold (0.04) but not 4x the median; 0.3 does
-    levels = [0.5, 0.52, 0.54, 0.56, 0.58, 0.63, 0.33, 0.35]
-    flat = [np.full((48, 64), round(v * 255), np.uint8) for v in levels]
+    # the ratio rule on given scores: scores of 0.02 build the shot's median; 0.05 passes the
+    # threshold (0.04) but not 4x the median; 0.3 does, and the history restarts after it
+    scores = iter([0.02, 0.02, 0.02, 0.02, 0.05, 0.3, 0.05])
+    monkeypatch.setattr("lbganim.shots.cut_score", lambda a, b: next(scores))
     det = CutDetector.from_params(AP)
-    out = [det.update(f) for f in flat]
-    assert [c for c, _ in out] == [False, False, False, False, False, False, True, False]
-    assert out[5][1] > AP.scene_cut
+    flat = np.full((48, 64), 128, np.uint8)
+    out = [det.update(flat) for _ in range(8)]
+    assert [c for c, _ in out] == [False, False, False, False, False, False, True, True]
+
+
+def test_fade_is_no_cut_but_a_cut_to_black_is():
+    """A fade to a quarter of the ink in 12 frames (0.06 grey a frame) and an exposure change
+    keep the shot; a hard cut from a picture to black does not."""
+    pic = make_clip(translate(0.0, 0.0), 1, seed=3)[0].astype(np.float32) / 255.0
+    fade = [np.uint8(np.clip(1.0 - (1.0 - pic) * (1.0 - 0.75 * t / 11), 0, 1) * 255 + 0.5)
+            for t in range(12)]
+    assert detect_cuts(enumerate(fade), AP)[0] == []
+    brighter = np.uint8(np.clip(pic * 0.8 + 0.15, 0, 1) * 255 + 0.5)
+    assert detect_cuts(enumerate([fade[0], brighter]), AP)[0] == []
+    black = np.zeros_like(fade[0])
+    assert detect_cuts(enumerate([fade[0], fade[1], black]), AP)[0] == [2]
 
 
 @pytest.fixture(scope="module")

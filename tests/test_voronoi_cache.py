@@ -23,7 +23,7 @@ def kernel(st, xy, cand=NONE, record=False):
     stats = np.empty((n, V.N_STATS))
     found = np.empty((n, K), np.int32) if record else NONE
     V.cell_stats_cached(st.xy, float(st.width), float(st.height), bucket, gw, gh, start, order,
-                        st.tables, int(st.params.supersampling), False, cand, found,
+                        st.tables, int(st.params.supersampling), False, cand, found, order,
                         min(n, 8 * numba.get_num_threads()), stats)
     return stats, found
 

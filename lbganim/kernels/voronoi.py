@@ -505,12 +505,12 @@ def cell_stats(xy, width, height, bucket_size, gw, gh, start, order, tables, ss,
     """
     none = np.empty((0, MAX_NEIGHBOURS), np.int32)
     cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                none, none, n_chunks, stats)
+                      none, none, order, n_chunks, stats)
 
 
 @pjit
 def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                      cand, neighbours, n_chunks, stats):
+                      cand, neighbours, visit, n_chunks, stats):
     """Statistics of every site's Voronoi cell.
 
     Parameters
@@ -537,12 +537,18 @@ def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tabl
         every cell is searched from nothing.
     neighbours : int32 (N, MAX_NEIGHBOURS) or (0, MAX_NEIGHBOURS)
         Written unless empty: the sites bounding each cell, in the layout of ``cand``.
+    visit : int64 (K,)
+        The sites whose cells are computed, in the order they are visited: ``order`` for
+        all (bucket order: neighbouring cells share table rows and sites in cache), or a
+        subset of it (an animation frame's active set). The cells are those of the whole
+        point set; rows of ``stats`` and ``neighbours`` of other sites are not written.
     stats : float64 (N, N_STATS)
         Written: mass (integral of rho, pixel^2 units), centroid, central second moments
         per unit mass, area, mean rho^2, mean size map, inscribed-radius estimate. Empty
         cells have mass and area 0 and the site as centroid.
     """
     n = xy.shape[0]
+    k = visit.shape[0]
     cached = cand.shape[0] == n and n > 0
     record = neighbours.shape[0] == n and n > 0
     for ch in numba.prange(n_chunks):
@@ -551,11 +557,10 @@ def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tabl
         xhi = np.empty(int(height) * ss + 2)
         cand_j = np.empty(32, np.int64)
         cand_d = np.empty(32)
-        lo = ch * n // n_chunks
-        hi = (ch + 1) * n // n_chunks
-        # bucket order: neighbouring cells share table rows and sites in cache
+        lo = ch * k // n_chunks
+        hi = (ch + 1) * k // n_chunks
         for s in range(lo, hi):
-            i = order[s]
+            i = visit[s]
             if cached and cand[i, 0] != UNKNOWN:
                 nv, cur = _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order,
                                          cand, poly)
