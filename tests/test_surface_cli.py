@@ -1,4 +1,6 @@
 """``lbganim surface`` and ``lbganim meshq`` end to end, and their one-line errors."""
+import os
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,48 @@ def test_density_file_follows_the_vertices(tmp_path):
     np.save(tmp_path / "short.npy", vals[:10])
     assert main(["surface", str(tmp_path / "s.off"), "--density", str(tmp_path / "short.npy"),
                  "-o", str(tmp_path / "q.npz"), "-q"]) == 2
+
+
+def test_outputs_never_replace_inputs(tmp_path, capsys, sphere_off):
+    """An output (or the parameters' sidecar) that resolves to a file the run reads is
+    refused before any work, and that file is left as it was."""
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "bump.png"), np.full((8, 8), 128, np.uint8))
+    cfg = tmp_path / "old.config.toml"
+    cfg.write_text("# my notes\n[surface]\npoints = 40\n")
+    rho = tmp_path / "rho.npy"
+    np.save(rho, np.ones(len(M.icosphere(3).V)))
+    os.link(rho, tmp_path / "rho_link.npz")  # the density file under another name
+    before = {p: p.read_bytes() for p in (sphere_off, tmp_path / "bump.png", cfg, rho)}
+    for args in (
+        [str(sphere_off), "-o", str(sphere_off)],
+        [str(sphere_off), "-o", str(tmp_path / "x.ply"), "-o", str(tmp_path / "." / "sphere.off")],
+        ["--height-field", str(tmp_path / "bump.png"), "--height", "4", "-o", str(tmp_path / "bump.png")],
+        [str(sphere_off), "--config", str(cfg), "-o", str(tmp_path / "old.npz")],  # its sidecar
+        [str(sphere_off), "--density", str(rho), "-o", str(tmp_path / "rho_link.npz")],
+    ):
+        rc = main(["surface", *args, "-q"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and "would overwrite the input" in err and len(err.splitlines()) == 1, err
+    assert {p: p.read_bytes() for p in before} == before
+    assert not (tmp_path / "x.ply").exists() and not (tmp_path / "x.config.toml").exists()
+
+
+def test_extreme_values_get_one_line(tmp_path, capsys, sphere_off):
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "bump.png"), np.full((8, 8), 128, np.uint8))
+    hf = ["--height-field", str(tmp_path / "bump.png")]
+    # too few points for any triangle: one line, not a reduction over nothing
+    assert "too few" in bad(tmp_path, capsys, str(sphere_off), "--points", "2")
+    assert "too few" in bad(tmp_path, capsys, str(sphere_off), "--edge-length", "1e9")
+    assert "--view" in bad(tmp_path, capsys, str(sphere_off), "--view", "nan", "0")
+    assert "too steep" in bad(tmp_path, capsys, *hf, "--height", "inf")
+    assert "too steep" in bad(tmp_path, capsys, *hf, "--height", "1e300")
+    (tmp_path / "dir.off").mkdir()
+    assert "is a directory" in bad(tmp_path, capsys, str(tmp_path / "dir.off"))
+    assert "is a directory" in bad(tmp_path, capsys, str(sphere_off), "--density", str(tmp_path))
+    np.save(tmp_path / "words.npy", np.array(["a", "b"]))
+    assert "cannot read density file" in bad(tmp_path, capsys, str(sphere_off),
+                                             "--density", str(tmp_path / "words.npy"))

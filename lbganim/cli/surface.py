@@ -1,6 +1,7 @@
 """``lbganim surface``: curvature-adaptive LBG sampling and remeshing of a mesh or height field."""
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -57,7 +58,17 @@ def run(args) -> int:
         raise LbganimError("give a mesh file or --height-field, not both")
     if not 16 <= args.preview_size <= 8192:
         raise LbganimError(f"--preview-size must be 16..8192 (got {args.preview_size})")
+    if not all(math.isfinite(a) for a in args.view):
+        raise LbganimError(f"--view needs finite angles in degrees (got {args.view[0]:g} {args.view[1]:g})")
     (sp,) = C.resolve(args, SurfaceParams)
+    # every file this run writes, the parameters' sidecar included, against every file it reads
+    written = list(args.output) + ([] if args.no_config_file else [C.sidecar(args.output[0])])
+    read = [args.input, args.height_field, args.config]
+    if sp.density not in ("uniform", "curvature"):
+        read.append(sp.density)
+    C.refuse_overwrite(written, read)
+    if not args.no_config_file:
+        C.check_writable(C.sidecar(args.output[0]))
     t0 = time.perf_counter()
     values = SP.density_values(sp)
     mesh, fixed, values = SP.load_input(args.input, height_field=args.height_field,
@@ -86,9 +97,8 @@ def run(args) -> int:
     if not args.no_config_file:
         from ..io.atomic import write_text
 
-        first = Path(args.output[0])
         src = args.input or f"--height-field {args.height_field} --height {args.height}"
-        write_text(first.with_name(first.stem + ".config.toml"),
+        write_text(C.sidecar(args.output[0]),
                    P.to_toml([sp], header=f"lbganim surface {src}"))
     if not args.quiet:
         r = out.report

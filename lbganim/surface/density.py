@@ -166,11 +166,13 @@ def load_vertex_values(path, n_vertices=None) -> np.ndarray:
     p = Path(path)
     if not p.exists():
         raise LbganimError(f"density file not found: {p}")
+    if p.is_dir():
+        raise LbganimError(f"cannot read density file {p}: it is a directory")
     try:
         v = np.load(p) if p.suffix.lower() == ".npy" else np.loadtxt(p, ndmin=1)
-    except (ValueError, OSError) as e:
-        raise LbganimError(f"cannot read density file {p}: {e}") from None
-    v = np.asarray(v, dtype=np.float64).ravel()
+        v = np.asarray(v, dtype=np.float64).ravel()  # a .npy of text or records: not numbers
+    except (ValueError, TypeError, OSError) as e:
+        raise LbganimError(f"cannot read density file {p}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
     if not np.all(np.isfinite(v)) or np.any(v < 0) or v.ndim != 1:
         raise LbganimError(f"density file {p} must hold finite values >= 0")
     if n_vertices is not None and len(v) != n_vertices:

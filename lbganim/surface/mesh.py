@@ -181,6 +181,8 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
     path = Path(path)
     if not path.exists():
         raise LbganimError(f"mesh file not found: {path}")
+    if path.is_dir():
+        raise LbganimError(f"cannot read mesh {path}: it is a directory")
     if path.suffix.lower() not in FORMATS:
         raise LbganimError(f"cannot read {path}: unknown mesh type {path.suffix or '(none)'} "
                            f"(supported: {', '.join(FORMATS)})")

@@ -16,6 +16,8 @@ from .sampler import SurfaceResult, SurfaceSampler
 
 #: vertex limit of a height field (one vertex per pixel)
 MAX_HEIGHT_FIELD = 4_000_000
+#: greatest --height, in multiples of the height map's larger side
+MAX_HEIGHT_RATIO = 10
 
 
 @dataclass
@@ -41,6 +43,11 @@ def load_input(path=None, *, height_field=None, height=None, values=None):
         if height is None or not height > 0:
             raise LbganimError("a height field needs --height H > 0 (the height of white, in pixels)")
         grey = ID.to_grey(ID.read_image(height_field))
+        # steeper than this is a field of needles: no sampling of it can follow the surface
+        top = MAX_HEIGHT_RATIO * max(grey.shape)
+        if not height <= top:
+            raise LbganimError(f"--height {height:g} is too steep for a {grey.shape[1]}x{grey.shape[0]} "
+                               f"height map (at most {top:g}, {MAX_HEIGHT_RATIO} times its larger side)")
         if grey.size > MAX_HEIGHT_FIELD:
             raise LbganimError(f"height map {height_field} has {grey.size} pixels "
                                f"(at most {MAX_HEIGHT_FIELD:,}): resize it")

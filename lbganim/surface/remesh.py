@@ -58,6 +58,8 @@ def _edges(T):
 def _manifold(T, votes):
     """Remove triangles until no edge has more than two (the least reported go first)."""
     for _ in range(10):
+        if len(T) == 0:  # too few points for any corner where three cells meet
+            break
         lo, hi = _edges(T)
         key = lo * (int(T.max()) + 1) + hi
         _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
