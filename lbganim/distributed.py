@@ -187,15 +187,19 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
     try:
         if scheduler:
             try:
+                # a malformed address (unknown scheme, no port) is refused here: a Client
+                # that fails in its constructor prints a traceback when it is collected
+                distributed.comm.resolve_address(scheduler)
                 client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
             except (OSError, TimeoutError, ValueError, TypeError) as e:
                 msg = str(e).strip().splitlines()
                 raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
                                    f"{': ' + msg[0] if msg else ''}") from None
         else:
-            # one single-threaded worker process per shot in flight; the dashboard needs bokeh
+            # one single-threaded worker process per shot in flight; the scheduler's HTTP
+            # server on a free port (8787 may be another cluster's: no warning about it)
             cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               host="127.0.0.1", dashboard_address=None,
+                                               host="127.0.0.1", dashboard_address=":0",
                                                silence_logs=logging.ERROR)
             client = distributed.Client(cluster, set_as_default=False)
     except BaseException:

@@ -316,3 +316,56 @@ def test_missing_extra(inputs, tmp_path, capsys, monkeypatch):
     one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", "--workers", "2"],
                    "pip install 'lbganim[distributed]'")
     assert not (tmp_path / "p").exists(), "work started before the check"
+
+
+def test_parallel_output_never_replaces_an_input(inputs, tmp_path, capsys):
+    """With --workers the checks of a sequential render hold too, before any cluster starts."""
+    import shutil
+
+    a = shutil.copy(inputs[0], tmp_path / "a.mp4")
+    before = Path(a).read_bytes()
+    one_line_error(capsys, [a, "-o", a, "--workers", "2", "-q"], "would overwrite the input")
+    assert Path(a).read_bytes() == before
+    assert not list(tmp_path.glob(".lbganim-*")), "work started before the check"
+
+
+@pytest.mark.parametrize("parallel", [[], ["--workers", "2"]])
+def test_batch_output_never_replaces_another_input(inputs, tmp_path, capsys, parallel):
+    """In a batch, one input's output must not replace another input (a_s.mp4 is both)."""
+    import shutil
+
+    a = shutil.copy(inputs[0], tmp_path / "a.mp4")
+    a_s = shutil.copy(inputs[1], tmp_path / "a_s.mp4")
+    before = Path(a_s).read_bytes()
+    one_line_error(capsys, [a, a_s, "-o", f"{tmp_path}/{{name}}_s.mp4", "-q", *parallel],
+                   "would overwrite the input", "a_s.mp4")
+    assert Path(a_s).read_bytes() == before
+    assert not (tmp_path / "a.config.toml").exists() and not list(tmp_path.glob(".lbganim-*"))
+
+
+def test_batch_checks_every_input_before_writing(inputs, tmp_path, capsys):
+    out = tmp_path / "out"
+    one_line_error(capsys, [inputs[0], tmp_path / "missing.mp4", "-o", f"{out}/", "-q",
+                            "--workers", "2"], "missing.mp4")
+    assert not out.exists(), "the first input's configs or work folder were written"
+
+
+@pytest.mark.parametrize("address, needle", [
+    ("garbage://", "unknown address scheme"), ("tcp://", "port"), ("", "empty"),
+])
+def test_malformed_scheduler_address(inputs, tmp_path, capsys, address, needle):
+    import gc
+
+    one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", "--scheduler", address,
+                            "--connect-timeout", "1"], needle)
+    gc.collect()
+    assert capsys.readouterr().err == ""
+
+
+def test_malformed_scheduler_address_prints_one_line(inputs, tmp_path):
+    """A Client that fails in its constructor prints a traceback when the process collects
+    it: the address is refused before one is built."""
+    p = subprocess.run([sys.executable, "-m", "lbganim", "video", str(inputs[1]), "--points-dir",
+                        str(tmp_path / "p"), "-q", "--scheduler", "garbage://", "--connect-timeout", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr

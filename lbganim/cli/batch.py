@@ -35,7 +35,7 @@ def add_args(p):
 def wanted(args) -> bool:
     """Whether this call is a batch or a parallel render (else the plain sequential one)."""
     named = any("{name}" in str(o) for o in list(args.output) + [args.points_dir or ""])
-    return len(args.input) > 1 or args.workers is not None or bool(args.scheduler) or named
+    return len(args.input) > 1 or args.workers is not None or args.scheduler is not None or named
 
 
 def _name_of(path: str) -> str:
@@ -75,6 +75,8 @@ def expand(args) -> list[tuple[str, str, list[str], str | None]]:
 
 def run(args, video) -> int:
     """Run a batch or parallel render; ``video`` is the ``lbganim video`` module."""
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise LbganimError("--scheduler needs an address such as tcp://host:8786 (got an empty one)")
     if args.workers is not None and args.scheduler:
         raise LbganimError("give --workers N or --scheduler ADDRESS, not both")
     if args.workers is not None and not 1 <= args.workers <= 1024:
@@ -89,17 +91,27 @@ def run(args, video) -> int:
     outs = [o for _, _, os_, _ in plan for o in os_] + [p for *_, p in plan if p]
     if len(set(outs)) != len(outs):
         raise LbganimError("two inputs would write the same output: use {name} in -o / --points-dir")
-    if args.workers is None and not args.scheduler:
-        return _sequential(args, plan, video)
-    from ..distributed import require_dask
+    parallel = args.workers is not None or bool(args.scheduler)
+    if parallel:
+        from ..distributed import require_dask
 
-    require_dask()  # before any work: a one-line error if the extra is missing
-    jobs = [_job(args, video, *item) for item in plan]
+        require_dask()  # before any work: a one-line error if the extra is missing
+    from . import _common as C
+
+    # every input opened and every output (of every input) checked against every input
+    # before anything is written: one input's output must not replace another's input
+    planned = [_plan(args, video, *item) for item in plan]
+    inputs = [f for pl in planned for f in pl["files"]]
+    for pl in planned:
+        _, sp, _, rp = pl["groups"]
+        C.check_animation_run(pl["outputs"], pl["pdir"], pl["n_frames"], inputs + pl["extra"],
+                              sp, rp, pl["size"], pl["input"])
+    if not parallel:
+        return _sequential(args, plan, video)
+    jobs = [_job(args, **pl) for pl in planned]
     from ..distributed import connect, render_jobs
 
     quiet = args.quiet
-    from . import _common as C
-
     t0 = time.perf_counter()
     with connect(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout) as client:
         n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
@@ -132,11 +144,9 @@ def _sequential(args, plan, video) -> int:
     return 0
 
 
-def _job(args, video, inp, name, outs, pdir):
-    """Open the input (errors before any work), prepare its points folder like a sequential
-    render does, write its configs."""
-    from ..distributed import Job
-    from ..io.atomic import write_text
+def _plan(args, video, inp, name, outs, pdir) -> dict:
+    """Open the input (errors before any work): what :func:`_job` needs and what the
+    checks before any work compare (the input's files, the other files the run reads)."""
     from ..io.frames import open_source
     from ..pipeline import parse_outputs
     from .video import parse_resize
@@ -146,6 +156,19 @@ def _job(args, video, inp, name, outs, pdir):
     resize = parse_resize(args.resize)
     with open_source(inp, start=args.start, frames=args.frames, resize=resize) as src:
         fps, size = args.fps or src.fps, tuple(src.size)
+        files = list(getattr(src, "files", None) or [inp])
+        n_frames = src.n_frames
+    return dict(video=video, input=inp, name=name, outputs=outputs, pdir=pdir, groups=groups,
+                resize=resize, fps=fps, size=size, files=files, n_frames=n_frames,
+                extra=[groups[1].size_map, args.config])
+
+
+def _job(args, *, video, input, name, outputs, pdir, groups, resize, fps, size, **_):
+    """Prepare an input's points folder like a sequential render does, write its configs."""
+    from ..distributed import Job
+    from ..io.atomic import write_text
+
+    inp = input
     config = video.config_text(args, inp, fps, groups)
     base = Path(pdir) if pdir else Path(outputs[0].path.rstrip("/")).parent
     work = base / f".lbganim-{name}.work" if not pdir else Path(pdir) / ".work"
