@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import shutil
+import signal
 import subprocess
 import time
 import uuid
@@ -198,9 +199,17 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
         else:
             # one single-threaded worker process per shot in flight; the scheduler's HTTP
             # server on a free port (8787 may be another cluster's: no warning about it)
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               host="127.0.0.1", dashboard_address=":0",
-                                               silence_logs=logging.ERROR)
+            # the worker processes start with Ctrl-C ignored (an ignored signal stays ignored
+            # across exec): Ctrl-C reaches the whole process group, and this process alone
+            # stops the render and closes the cluster, with one line instead of a traceback
+            # from every worker
+            sigint = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                   host="127.0.0.1", dashboard_address=":0",
+                                                   silence_logs=logging.ERROR)
+            finally:
+                signal.signal(signal.SIGINT, sigint)
             client = distributed.Client(cluster, set_as_default=False)
     except BaseException:
         if cluster is not None:

@@ -369,3 +369,25 @@ def test_malformed_scheduler_address_prints_one_line(inputs, tmp_path):
                         str(tmp_path / "p"), "-q", "--scheduler", "garbage://", "--connect-timeout", "1"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+@pytest.mark.parametrize("sig, group", [(2, True), (15, False)])  # Ctrl-C reaches every process
+def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
+    clip = write_clip(tmp_path / "a.mp4", (LONG, LONG))
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "a.mp4"),
+                             "--workers", "2", *FAST], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    deadline = time.monotonic() + 180
+    while not list(out.glob(".lbganim-a.work/points/frame_*.npz")):  # shots under way
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.05)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
+    err = proc.communicate(timeout=90)[1]
+    assert proc.returncode == 128 + sig, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))

@@ -113,10 +113,17 @@ def run(args, video) -> int:
 
     quiet = args.quiet
     t0 = time.perf_counter()
-    with connect(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout) as client:
-        n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
-        stats = render_jobs(client, jobs, resume=args.resume, threads=args.worker_threads,
-                            progress=C.show_progress(args))
+    try:
+        with connect(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout) as client:
+            n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+            stats = render_jobs(client, jobs, resume=args.resume, threads=args.worker_threads,
+                                progress=C.show_progress(args))
+    except BaseException:
+        # stopped or failed: the work folders (segments, and the points when there is no
+        # --points-dir to resume from) go; finished points files in --points-dir stay
+        for job in jobs:
+            shutil.rmtree(job.work, ignore_errors=True)
+        raise
     seconds = time.perf_counter() - t0
     if not quiet:
         for job, st in zip(jobs, stats):
