@@ -165,3 +165,12 @@ def test_extreme_values_get_one_line(tmp_path, capsys, sphere_off):
     np.save(tmp_path / "words.npy", np.array(["a", "b"]))
     assert "cannot read density file" in bad(tmp_path, capsys, str(sphere_off),
                                              "--density", str(tmp_path / "words.npy"))
+
+
+def test_point_counts_are_bounded_by_the_input(tmp_path, capsys, sphere_off):
+    """Counts far beyond the input's triangles are refused at once, not run for hours."""
+    assert "1,280 input triangles" in bad(tmp_path, capsys, str(sphere_off), "--points", "5000000")
+    assert "--initial-points" in bad(tmp_path, capsys, str(sphere_off), "--initial-points", "20000")
+    assert "use a longer edge" in bad(tmp_path, capsys, str(sphere_off), "--edge-length", "0.001")
+    assert main(["meshq", str(sphere_off), "--reference", str(sphere_off), "--samples", str(10**12)]) == 2
+    assert "--samples must be in" in capsys.readouterr().err

@@ -6,6 +6,9 @@ import json
 from ..errors import LbganimError
 from . import _common as C
 
+#: surface samples for the Hausdorff distance: beyond this the k-d tree queries take minutes
+MAX_SAMPLES = 10_000_000
+
 
 def add_parser(sub):
     p = sub.add_parser(
@@ -34,8 +37,8 @@ def run(args) -> int:
     except ModuleNotFoundError as e:
         raise LbganimError(f"lbganim meshq needs the 'surface' extra "
                            f"(pip install 'lbganim[surface]'): {e.name} is missing") from None
-    if args.samples < 0:
-        raise LbganimError(f"--samples must be >= 0 (got {args.samples})")
+    if not 0 <= args.samples <= MAX_SAMPLES:
+        raise LbganimError(f"--samples must be in 0..{MAX_SAMPLES:,} (got {args.samples})")
     ref = read_mesh(args.reference)[0] if args.reference else None
     rows = {}
     for path in args.mesh:

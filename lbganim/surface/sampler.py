@@ -28,6 +28,11 @@ from .params import SurfaceParams
 #: the notional 2-D domain of the per-cell rule: [0, 2L]^2, each centroid at (L, L) (in
 #: units of the mesh's bounding-box diagonal, so float64 keeps ~1e-13 of a cell)
 _L = 1.0e3
+#: point counts: at most POINTS_PER_FACE per input triangle (but MIN_POINTS_CAP on any
+#: mesh), and never more than MAX_POINTS (the parameter table's bound)
+POINTS_PER_FACE = 8
+MIN_POINTS_CAP = 10_000
+MAX_POINTS = 5_000_000
 
 
 @dataclass
@@ -99,16 +104,28 @@ class SurfaceSampler:
         self.cells = None
         self.boundary = _boundary_edges(mesh)
 
+    def max_points(self) -> int:
+        """The most points a run may ask for: far more points than input triangles add no
+        detail to a piecewise-flat surface, only time (a few ms a point)."""
+        return min(MAX_POINTS, max(MIN_POINTS_CAP, POINTS_PER_FACE * len(self.mesh.F)))
+
     def _target(self) -> float:
         p = self.params
+        cap = self.max_points()
+        why = f"at most {cap:,} for {len(self.mesh.F):,} input triangles"
+        if p.initial_points > cap:
+            raise LbganimError(f"--initial-points {p.initial_points} is too many ({why})")
         if p.points is not None:
+            if p.points > cap:
+                raise LbganimError(f"--points {p.points} is too many ({why}): "
+                                   "a finer remesh than the input adds no detail")
             return self.total_mass / p.points
         # a hexagonal cell with edge length l has area sqrt(3)/2 l^2 (at the mean density)
         t = 0.5 * math.sqrt(3.0) * p.edge_length ** 2
         n = self.total_mass / t
-        if n > 5_000_000:
+        if n > cap:
             raise LbganimError(f"edge length {p.edge_length:g} needs about {n:.3g} points "
-                               "(at most 5,000,000): use a longer edge")
+                               f"({why}): use a longer edge")
         return t
 
     # -- points ---------------------------------------------------------------------------
