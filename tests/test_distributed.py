@@ -391,3 +391,19 @@ def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
     assert proc.returncode == 128 + sig, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
+    """A folder or glob input is listed when its render starts: frames an earlier input
+    writes there would be stippled as its input. Refused before any work."""
+    import cv2
+
+    seq = tmp_path / "seq"
+    seq.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(seq / f"f{k}.png"), np.full((24, 32), 40 * k + 60, np.uint8))
+    one_line_error(capsys, [f"{seq}/*.png", seq, "-o", f"{seq}/{{name}}%d.png", "-q"], "would become frames")
+    one_line_error(capsys, [seq, f"{seq}/f*.png", "-o", f"{seq}/{{name}}%d.png", "-q"], "would become frames")
+    # shot tasks list the folder when they start: even an input's own frames would feed it
+    one_line_error(capsys, [seq, "-o", f"{seq}/out%d.png", "-q", "--workers", "2"], "would become frames")
+    assert sorted(p.name for p in seq.iterdir()) == ["f0.png", "f1.png", "f2.png"]

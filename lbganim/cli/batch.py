@@ -106,6 +106,7 @@ def run(args, video) -> int:
         _, sp, _, rp = pl["groups"]
         C.check_animation_run(pl["outputs"], pl["pdir"], pl["n_frames"], inputs + pl["extra"],
                               sp, rp, pl["size"], pl["input"])
+    _refuse_feedback(planned, parallel)
     if not parallel:
         return _sequential(args, plan, video)
     jobs = [_job(args, **pl) for pl in planned]
@@ -149,6 +150,35 @@ def _sequential(args, plan, video) -> int:
         one.input, one.output, one.points_dir = [inp], outs, pdir
         video.run(one)
     return 0
+
+
+def _refuse_feedback(planned, parallel):
+    """An input that is a folder or a glob of images is listed when its render starts (in
+    a parallel render, when each shot task starts): frames written where that listing
+    would find them would be stippled as input frames. Refused before any work."""
+    import fnmatch
+    import os
+
+    from ..io.frames import IMAGE_EXTENSIONS
+
+    for src in planned:
+        spec = str(src["input"])
+        folder = os.path.isdir(spec)
+        if not folder and not any(c in spec for c in "*?["):
+            continue
+        for pl in planned:
+            if pl is src and not parallel:  # listed before its own first frame is written
+                continue
+            for o in pl["outputs"]:
+                if o.kind == "video":
+                    continue
+                f = str(o.frame_path(0))
+                hit = (os.path.realpath(os.path.dirname(f)) == os.path.realpath(spec)
+                       and os.path.splitext(f)[1].lower() in IMAGE_EXTENSIONS) if folder else \
+                    fnmatch.fnmatch(os.path.abspath(f), os.path.abspath(spec))
+                if hit:
+                    raise LbganimError(f"output {o.path} of {pl['input']} would become frames of the "
+                                       f"input {spec}: choose another output folder")
 
 
 def _plan(args, video, inp, name, outs, pdir) -> dict:
