@@ -316,3 +316,94 @@ def test_missing_extra(inputs, tmp_path, capsys, monkeypatch):
     one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", "--workers", "2"],
                    "pip install 'lbganim[distributed]'")
     assert not (tmp_path / "p").exists(), "work started before the check"
+
+
+def test_parallel_output_never_replaces_an_input(inputs, tmp_path, capsys):
+    """With --workers the checks of a sequential render hold too, before any cluster starts."""
+    import shutil
+
+    a = shutil.copy(inputs[0], tmp_path / "a.mp4")
+    before = Path(a).read_bytes()
+    one_line_error(capsys, [a, "-o", a, "--workers", "2", "-q"], "would overwrite the input")
+    assert Path(a).read_bytes() == before
+    assert not list(tmp_path.glob(".lbganim-*")), "work started before the check"
+
+
+@pytest.mark.parametrize("parallel", [[], ["--workers", "2"]])
+def test_batch_output_never_replaces_another_input(inputs, tmp_path, capsys, parallel):
+    """In a batch, one input's output must not replace another input (a_s.mp4 is both)."""
+    import shutil
+
+    a = shutil.copy(inputs[0], tmp_path / "a.mp4")
+    a_s = shutil.copy(inputs[1], tmp_path / "a_s.mp4")
+    before = Path(a_s).read_bytes()
+    one_line_error(capsys, [a, a_s, "-o", f"{tmp_path}/{{name}}_s.mp4", "-q", *parallel],
+                   "would overwrite the input", "a_s.mp4")
+    assert Path(a_s).read_bytes() == before
+    assert not (tmp_path / "a.config.toml").exists() and not list(tmp_path.glob(".lbganim-*"))
+
+
+def test_batch_checks_every_input_before_writing(inputs, tmp_path, capsys):
+    out = tmp_path / "out"
+    one_line_error(capsys, [inputs[0], tmp_path / "missing.mp4", "-o", f"{out}/", "-q",
+                            "--workers", "2"], "missing.mp4")
+    assert not out.exists(), "the first input's configs or work folder were written"
+
+
+@pytest.mark.parametrize("address, needle", [
+    ("garbage://", "unknown address scheme"), ("tcp://", "port"), ("", "empty"),
+])
+def test_malformed_scheduler_address(inputs, tmp_path, capsys, address, needle):
+    import gc
+
+    one_line_error(capsys, [inputs[1], "--points-dir", tmp_path / "p", "-q", "--scheduler", address,
+                            "--connect-timeout", "1"], needle)
+    gc.collect()
+    assert capsys.readouterr().err == ""
+
+
+def test_malformed_scheduler_address_prints_one_line(inputs, tmp_path):
+    """A Client that fails in its constructor prints a traceback when the process collects
+    it: the address is refused before one is built."""
+    p = subprocess.run([sys.executable, "-m", "lbganim", "video", str(inputs[1]), "--points-dir",
+                        str(tmp_path / "p"), "-q", "--scheduler", "garbage://", "--connect-timeout", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+@pytest.mark.parametrize("sig, group", [(2, True), (15, False)])  # Ctrl-C reaches every process
+def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
+    clip = write_clip(tmp_path / "a.mp4", (LONG, LONG))
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "a.mp4"),
+                             "--workers", "2", *FAST], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    deadline = time.monotonic() + 180
+    while not list(out.glob(".lbganim-a.work/points/frame_*.npz")):  # shots under way
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.05)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
+    err = proc.communicate(timeout=90)[1]
+    assert proc.returncode == 128 + sig, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
+    """A folder or glob input is listed when its render starts: frames an earlier input
+    writes there would be stippled as its input. Refused before any work."""
+    import cv2
+
+    seq = tmp_path / "seq"
+    seq.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(seq / f"f{k}.png"), np.full((24, 32), 40 * k + 60, np.uint8))
+    one_line_error(capsys, [f"{seq}/*.png", seq, "-o", f"{seq}/{{name}}%d.png", "-q"], "would become frames")
+    one_line_error(capsys, [seq, f"{seq}/f*.png", "-o", f"{seq}/{{name}}%d.png", "-q"], "would become frames")
+    # shot tasks list the folder when they start: even an input's own frames would feed it
+    one_line_error(capsys, [seq, "-o", f"{seq}/out%d.png", "-q", "--workers", "2"], "would become frames")
+    assert sorted(p.name for p in seq.iterdir()) == ["f0.png", "f1.png", "f2.png"]
