@@ -8,8 +8,8 @@ panned and zoomed. Each is stippled twice:
 * in this process through :func:`lbganim.pipeline.render_animation`, as ``lbganim video``
   does it (decode, density, DIS fast flow, advection, LBG iterations, rendering, H.264),
   with the time of every stage per frame (frame 0, a full convergence from one point, is
-  reported apart) and the share of cells recomputed per frame where the animator reports
-  it (``FrameResult.timings["recomputed"]``: a count of cells);
+  reported apart) and the share of cells recomputed per frame (``FrameResult.recomputed``:
+  cell statistics computed over cells iterated, 1 without an active set);
 * as a user runs it: ``lbganim video clip.mp4 -o out.mp4`` in a fresh process, timed from
   start-up to the closed file (imports, warm-up, frame 0 and encoding included).
 
@@ -117,7 +117,7 @@ def _recording_animator(*args):
 
         def frame(self, *a, **k):
             fr = super().frame(*a, **k)
-            self.log.append(dict(fr.timings, cut=fr.cut, dots=len(fr.result.xy)))
+            self.log.append(dict(fr.timings, cut=fr.cut, dots=len(fr.result.xy), recomputed=fr.recomputed))
             return fr
 
     return Recording(*args)
@@ -200,7 +200,7 @@ def report(run: dict, label: str) -> dict:
     dots = [log[i]["dots"] for i in range(n)]
     # share of the cells recomputed per frame, where the animator reports it (an active
     # set: "recomputed" cells of a frame); every cell otherwise
-    rec = [log[i]["recomputed"] / max(log[i]["dots"], 1) for i in steady if "recomputed" in log[i]]
+    rec = [log[i]["recomputed"] for i in steady if "recomputed" in log[i]]
     cuts = sum(1 for i in steady if log[i]["cut"])
     ap = run["ap"]
     print(f"\n{label}: {w}x{h}, {n} frames, {int(statistics.median(dots))} dots per frame (median), "
@@ -221,9 +221,6 @@ def report(run: dict, label: str) -> dict:
     print(f"  {'frame (all)':<15}{m:>10.1f}{a:>10.1f}   (CPU time of all threads: {c:.0f} ms median)")
     if rec:
         print(f"  cells recomputed per frame: {100 * statistics.median(rec):.1f} % (median)")
-    else:
-        print("  cells recomputed per frame: 100 % (the animator reports no active set: "
-              "FrameResult.timings['recomputed'] absent)")
     fps_median = 1000.0 / m if m > 0 else math.nan
     total = run["wall"]
     fps_all = n / total if total > 0 else math.nan

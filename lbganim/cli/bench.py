@@ -1,8 +1,9 @@
 """``lbganim bench``: time the stippler (one iteration, a full run, scaling, first call)."""
 from __future__ import annotations
 
-
 from . import _common as C
+
+PARTS = ("still", "video", "mandelbrot", "plotter", "surface", "dask")
 
 
 def add_parser(sub):
@@ -14,7 +15,11 @@ def add_parser(sub):
                     "1280x720 with camera motion, 1280x720 with a static camera and 1920x1080: the "
                     "time per stage, the share of cells recomputed per frame and the frames/s of a "
                     "whole `lbganim video` process. Mandelbrot: fractal and "
-                    "stippling time per 1280x720 frame. Prints plain-text tables of medians.",
+                    "stippling time per 1280x720 frame. Plotter: pen order of 20k and 200k dots "
+                    "against vpype's linesort (when vpype is installed) and CMYK stippling of a "
+                    "512x512 picture. Surface: a mesh remeshed to 4750 vertices with the paper's "
+                    "Table 1 (LBGANIM_BENCH_MESH=mesh.ply for a real scan). Dask: a 6-shot clip "
+                    "sequential vs --workers 2 vs all cores. Prints plain-text tables of medians.",
         formatter_class=C.HelpFormatter)
     p.add_argument("--quick", action="store_true",
                    help="fewer repeats and no 2048x2048 size (about a third of the time)")
@@ -22,13 +27,13 @@ def add_parser(sub):
                    help="numba threads (default: numba's default, one per core)")
     p.add_argument("--no-first-call", dest="first_call", action="store_false",
                    help="skip the fresh-process compile / cache-load measurement")
-    p.add_argument("--only", choices=("still", "video", "mandelbrot"), action="append",
+    p.add_argument("--only", choices=PARTS, action="append",
                    help="run only these parts (repeatable; default: all)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    parts = args.only or ["still", "video", "mandelbrot"]
+    parts = args.only or list(PARTS)
     if "still" in parts:
         from .. import bench
 
@@ -41,4 +46,16 @@ def run(args) -> int:
         from .. import bench_mandelbrot
 
         bench_mandelbrot.run(quick=args.quick)
+    if "plotter" in parts:
+        from .. import bench_plotter
+
+        bench_plotter.run(quick=args.quick)
+    if "surface" in parts:
+        from .. import bench_surface
+
+        bench_surface.run(quick=args.quick, threads=args.threads)
+    if "dask" in parts:
+        from .. import bench_dask
+
+        bench_dask.run(quick=args.quick)
     return 0
