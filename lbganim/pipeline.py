@@ -194,10 +194,15 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
         from .io.atomic import remove_leftovers
 
-        # what a killed run (SIGKILL, power loss) left half-written
-        remove_leftovers([pdir / "x.npz", pdir / "config.toml"]
-                         + [o.path if o.kind == "video" else o.frame_path(0) for o in outputs]
-                         + [Path(o.path).with_suffix(".toml") for o in outputs if o.kind == "video"])
+        # what a killed run (SIGKILL, power loss) left half-written: the config, the videos
+        # and the frames it was writing (its points file or sequence frames are those of
+        # frame `done`, or of `done - 1` when it died after the points file), and nothing of
+        # another run's (a parallel render's other shots write into the same folders)
+        last = [k for k in (done - 1, done) if k >= first]
+        remove_leftovers([pdir / "config.toml"] + [pdir / POINTS_NAME.format(k) for k in last]
+                         + [p for o in outputs
+                            for p in ([o.path, _sidecar(o.path)] if o.kind == "video"
+                                      else [o.frame_path(k) for k in last])])
     if pdir is not None:
         pdir.mkdir(parents=True, exist_ok=True)
         if not resume:
@@ -210,7 +215,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     for o in outputs:
         if o.kind == "video" and config_text is not None:
             p = Path(o.path)
-            write_text(p.with_name(p.stem + ".config.toml"), config_text)
+            write_text(_sidecar(p), config_text)
 
     sinks = [BackgroundSink(open_sink(o.path, fps=fps, size=(int(round(w * rp.scale)),
                                                              int(round(h * rp.scale))),
@@ -302,6 +307,12 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     if stats.frames + stats.resumed == 0:
         raise LbganimError("the source gave no frames")
     return stats
+
+
+def _sidecar(path) -> Path:
+    """NAME.config.toml beside a video output: the parameters it was made with."""
+    p = Path(path)
+    return p.with_name(p.stem + ".config.toml")
 
 
 def _write_png(path, img):

@@ -268,8 +268,16 @@ def test_resume_removes_a_killed_runs_temp_files(capsys, clip, tmp_path):
     (pdir / "frame_000002.npz").unlink()  # as if killed while writing frame 2
     (pdir / ".frame_000002.x1y2.part.npz").write_bytes(b"half")
     (seq / ".0002.abcd.part.png").write_bytes(b"half")
+    # another writer's work in the same folders (a parallel render's other shot) is not touched
+    others = [pdir / ".frame_000007.z9z9.part.npz", seq / ".0007.efgh.part.png",
+              pdir / ".shot_000007.ijkl.part.mp4"]
+    for p in others:
+        p.write_bytes(b"in progress")
     rc, err = run(capsys, *argv, "--resume")
     assert rc == 0, err
+    assert all(p.exists() for p in others)
+    for p in others:
+        p.unlink()
     no_part_files(tmp_path)
     assert (pdir / "frame_000002.npz").exists()
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import tempfile
 from pathlib import Path
@@ -31,16 +32,18 @@ def atomic_path(path, suffix=None):
 
 
 def remove_leftovers(paths) -> int:
-    """Delete the temporary files :func:`atomic_path` would use for targets like ``paths``
-    (same folder and extension) that a killed process left; returns how many."""
+    """Delete the temporary files :func:`atomic_path` would use for exactly ``paths`` (its
+    ``.NAME.XXXX.part.EXT`` names) that a killed process left; returns how many.
+
+    Only these targets' own temporaries: files that other writers are making in the same
+    folder at the same time (another shot of a parallel render) are left alone.
+    """
     n = 0
-    seen = set()
-    for p in map(Path, paths):
-        key = (p.parent, p.suffix)
-        if key in seen or not p.parent.is_dir():
+    for p in {Path(x) for x in paths}:
+        if not p.parent.is_dir():
             continue
-        seen.add(key)
-        for tmp in p.parent.glob(f".*.part{p.suffix}"):
+        ext = "".join(p.suffixes[-1:])
+        for tmp in p.parent.glob(f".{glob.escape(p.stem)}.*.part{ext}"):
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
                 n += 1
