@@ -15,33 +15,10 @@ import numba
 import numpy as np
 
 from ._jit import jit, pjit
+from .voronoi import build_buckets as build_grid  # noqa: F401 - the one counting sort of points into a grid
 
 #: a move must gain more than this (pixels), so rounding cannot make the search cycle
 EPS = 1e-9
-
-
-@jit
-def build_grid(xy, cell, gw, gh, start, order):
-    """Counting sort of the points into a gw x gh grid of square cells of side ``cell``.
-
-    ``start`` int64 (gw*gh + 1,) and ``order`` int64 (N,) are written: the points of
-    cell c are ``order[start[c]:start[c+1]]``, in index order.
-    """
-    n = xy.shape[0]
-    count = np.zeros(gw * gh, np.int64)
-    where = np.empty(n, np.int64)
-    for i in range(n):
-        cx = min(max(int(xy[i, 0] / cell), 0), gw - 1)
-        cy = min(max(int(xy[i, 1] / cell), 0), gh - 1)
-        where[i] = cy * gw + cx
-        count[where[i]] += 1
-    start[0] = 0
-    for c in range(gw * gh):
-        start[c + 1] = start[c] + count[c]
-        count[c] = start[c]
-    for i in range(n):
-        order[count[where[i]]] = i
-        count[where[i]] += 1
 
 
 @pjit
