@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,18 @@ def smooth_noise(rng, h, w, scale=8.0):
     a = (a - a.min()) / (np.ptp(a) + 1e-9)
     g = np.linspace(0.0, 1.0, w, dtype=np.float32)[None, :]
     return np.clip(0.6 * a + 0.4 * g, 0.02, 1.0).astype(np.float32)
+
+
+def texture(x, y, seed=1, k=24):
+    """A continuous grey texture in [0, 1] at (x, y): a sum of ``k`` seeded sine waves
+    (wavelengths 10-40 px), for synthetic clips whose motion is known."""
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(10.0, 40.0, k)
+    th, ph = rng.uniform(0.0, 2 * np.pi, (2, k))
+    v = np.zeros_like(x)
+    for i in range(k):
+        v += np.sin(2 * np.pi / lam[i] * (np.cos(th[i]) * x + np.sin(th[i]) * y) + ph[i])
+    return np.clip(0.5 + 0.22 * v / math.sqrt(k / 2), 0.0, 1.0)
 
 
 def write_mp4(path, frames, fps=25.0, faststart=False, crf=12):

@@ -10,7 +10,6 @@ LocalCluster started by ``--workers``, and ``dask scheduler`` / ``dask worker`` 
 from __future__ import annotations
 
 import json
-import math
 import os
 import socket
 import subprocess
@@ -23,6 +22,7 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from conftest import texture
 from lbganim.cli import main
 from lbganim.io.points import load_points
 from lbganim.render import raster
@@ -34,16 +34,6 @@ SHOTS_A = (5, 4, 6, 5)  # three hard cuts
 SHOTS_B = (3, 4)
 LONG = 36  # frames per shot of the clip whose worker is killed mid-shot
 FAST = ["--size", "3", "-q"]
-
-
-def texture(x, y, seed, k=24):
-    rng = np.random.default_rng(seed)
-    lam = rng.uniform(10.0, 40.0, k)
-    th, ph = rng.uniform(0.0, 2 * np.pi, (2, k))
-    v = np.zeros_like(x)
-    for i in range(k):
-        v += np.sin(2 * np.pi / lam[i] * (np.cos(th[i]) * x + np.sin(th[i]) * y) + ph[i])
-    return np.clip(0.5 + 0.22 * v / math.sqrt(k / 2), 0.0, 1.0)
 
 
 def write_clip(path, lengths, w=W, h=H, seed=1):

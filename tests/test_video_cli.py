@@ -7,7 +7,6 @@ code under test, and the points files are checked against the public contract (D
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import xml.etree.ElementTree as ET
@@ -18,6 +17,7 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from conftest import texture
 from conftest import write_mp4 as _write_mp4
 from conftest import write_png
 from lbganim.cli import main
@@ -30,16 +30,6 @@ FAST = ["--size", "3", "-q"]  # ~450 dots per frame
 # --------------------------------------------------------------------------------------------------
 # generated inputs
 # --------------------------------------------------------------------------------------------------
-
-def texture(x, y, seed=1, k=24):
-    rng = np.random.default_rng(seed)
-    lam = rng.uniform(10.0, 40.0, k)
-    th, ph = rng.uniform(0.0, 2 * np.pi, (2, k))
-    v = np.zeros_like(x)
-    for i in range(k):
-        v += np.sin(2 * np.pi / lam[i] * (np.cos(th[i]) * x + np.sin(th[i]) * y) + ph[i])
-    return np.clip(0.5 + 0.22 * v / math.sqrt(k / 2), 0.0, 1.0)
-
 
 def moving_frames(n=N, w=W, h=H, shift=SHIFT):
     gx, gy = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
