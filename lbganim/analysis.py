@@ -319,80 +319,22 @@ def _padded_stippler(side: int, value: float, supersampling: int) -> Stippler:
                         StippleParams(supersampling=supersampling))
 
 
-class TorusStippler:
-    """LBG (and Lloyd) iterations for a constant density on the periodic square [0, L)^2.
+class _TorusCells(Stippler):
+    """The periodic cell domain: statistics of the originals' cells on the torus, and
+    updated points wrapped back onto it (see :class:`TorusStippler`)."""
 
-    The stippler's kernels compute Voronoi cells clipped to a rectangle, whose border
-    cells are cut off and pulled inwards; the point-set measures of Fig. 7 assume a torus.
-    Rather than write a second, periodic Voronoi kernel, each iteration runs the same
-    :func:`lbganim.kernels.voronoi.cell_stats` on a padded domain by ghost points: the
-    constant density is tiled onto [0, L + 2m)^2, the originals are shifted by (m, m) and
-    the wrapped copies (offsets of +-L in x and/or y) of every point that lands in the
-    padded domain are added after them. An original's cell is then exact as long as every
-    site within twice its cell's radius is present, i.e. the margin m exceeds twice the
-    largest cell radius; m is a few mean dot spacings (``margin_spacings``), and with
-    m = L (a full 3 x 3 tiling) the cells are always exact, since the minimal image of any
-    site seen from a point of a periodic cell lies within L/2 per axis of that point.
-
-    Every pass checks that the originals' masses sum to one period's mass L^2 * rho
-    (relative tolerance :data:`MASS_TOL`); a missing ghost would make some original's cell
-    too large and break that sum, so on failure the margin is doubled (up to L) and the
-    pass repeated. Only the originals' statistics feed the LBG decision and split,
-    :func:`lbganim.kernels.lbg.decide` and :func:`lbganim.kernels.lbg.apply` with the
-    stippler's rule and split geometry; the new positions are wrapped modulo L.
-
-    The cells come from ``Stippler.compute_stats`` of a stippler over the constant
-    padded density (:func:`_padded_stippler`), so bucket grid and kernel call are the
-    library's own. Scanlines sit at y = (t + 1/2) / ss of the padded domain; since L * ss is an integer
-    they are periodic too, and in x the integration is exact, so the iteration commutes
-    with a translation by any (dx, k / ss) modulo L up to rounding.
-    """
-
-    def __init__(self, n_target: int, *, pixels: int = 128, supersampling: int = 8,
-                 params: StippleParams | None = None, margin_spacings: float = 4.0, seed: int = 0,
-                 density: float = 1.0):
-        if n_target < 1 or pixels < 16 or supersampling < 1:
-            raise LbganimError("TorusStippler needs n_target >= 1, pixels >= 16, supersampling >= 1")
-        self.L = int(pixels)
-        self.ss = int(supersampling)
-        self.rho = float(density)
-        self.period_mass = self.L * self.L * self.rho
-        size = math.sqrt(4.0 * self.period_mass / (math.pi * n_target))
-        base = params or StippleParams()
-        self.params = base.replace(size=size, size_model="constant", seed=int(seed))
-        self.margin_spacings = float(margin_spacings)
-        self.xy = np.zeros((0, 2))
-        self.ids = np.zeros(0, np.int64)
-        self.next_id = 0
-        self.step_counter = 0
-        self.schedule_iteration = 0
-        self.history = History()
-        self.abs_error: list[float] = []
-        self.max_mass_error = 0.0   # worst relative mass-sum error of any accepted pass
-        self.margin_retries = 0
-        self.margin = 0
-        self.passes = 0
-
-    # -- points ------------------------------------------------------------------------
     def wrap(self, xy):
         xy = np.mod(np.asarray(xy, np.float64), self.L)
         xy[xy >= self.L] = 0.0
         return np.ascontiguousarray(xy)
 
-    def set_points(self, xy, ids=None):
-        xy = self.wrap(xy)
-        self.xy = xy
-        self.ids = np.arange(len(xy), dtype=np.int64) if ids is None else np.asarray(ids, np.int64).copy()
-        self.next_id = int(self.ids.max()) + 1 if len(self.ids) else 0
-
-    def init_random(self, n: int, rng: np.random.Generator):
-        self.set_points(rng.random((n, 2)) * self.L)
+    def set_points(self, xy, ids=None, next_id=None, **kwargs):
+        super().set_points(self.wrap(xy), ids, next_id, **kwargs)
 
     @property
     def spacing(self) -> float:
         return self.L / math.sqrt(max(len(self.xy), 1))
 
-    # -- statistics --------------------------------------------------------------------
     def _margin_for(self, n: int) -> int:
         q = max(1, self.L // 16)
         need = self.margin_spacings * self.L / math.sqrt(max(n, 1))
@@ -415,7 +357,7 @@ class TorusStippler:
 
     def _stats_at(self, margin: int) -> np.ndarray:
         pts = self.padded_points(margin)
-        st = _padded_stippler(self.L + 2 * margin, self.rho, self.ss)
+        st = _padded_stippler(self.L + 2 * margin, self.period_rho, self.ss)
         st.set_points(pts)
         if len(st.xy) != len(pts):  # set_points keeps the sites inside the domain: all are
             raise LbganimError("a padded point fell outside the padded domain")
@@ -423,9 +365,11 @@ class TorusStippler:
         st.stats = None
         return np.ascontiguousarray(stats[: len(self.xy)])
 
-    def compute_stats(self) -> np.ndarray:
+    def compute_stats(self, sites=None) -> np.ndarray:
         """Statistics of the originals' periodic cells (centroids in padded coordinates,
         ``self.margin`` the shift); checks mass conservation, widening the margin if needed."""
+        if sites is not None:
+            raise LbganimError("the periodic domain computes every cell")
         n = len(self.xy)
         if n == 0:
             raise LbganimError("no points left to stipple with")
@@ -442,90 +386,93 @@ class TorusStippler:
         self.margin = m
         self.passes += 1
         self.max_mass_error = max(self.max_mass_error, err)
+        self.stats = stats
         return stats
 
     def mass_sum(self) -> float:
         """Sum of the originals' cell masses (equals L^2 * rho, one period's mass)."""
         return float(self.compute_stats()[:, V.MASS].sum())
 
-    # -- iterations --------------------------------------------------------------------
-    def step(self, lower: float, upper: float, *, split=True, remove=True, balance_to=None,
-             fraction=1.0):
-        """One LBG iteration on the torus (Lloyd with split=remove=False), by the
-        stippler's own per-cell rule (:func:`lbganim.stipple.lbg_update`); returns
-        (splits, removals, error, rms move in dot spacings of the kept points)."""
-        stats = self.compute_stats()
-        m = self.margin
-        n = len(stats)
-        target = ink(cell_diameters(stats, self.params, self.L, self.L))
-        side = float(self.L + 2 * m)
-        out_xy, out_ids, decision, _ = lbg_update(
-            stats, target, lower, upper, self.ids, self.next_id, side, side, self.params.seed,
-            self.step_counter, split=split, remove=remove, balance_to=balance_to, fraction=fraction)
-        diff = stats[:, V.MASS] - target
-        err = float(np.mean((diff / target) ** 2))
-        self.abs_error.append(float(np.mean(diff ** 2)))
-        kept = decision == K.KEEP
-        move = stats[kept][:, [V.CX, V.CY]] - m - self.xy[kept]
-        move -= self.L * np.round(move / self.L)
-        rms = float(np.sqrt(np.mean(np.sum(move * move, axis=1)))) / self.spacing if kept.any() else 0.0
-        self.step_counter += 1
-        splits = int((decision == K.SPLIT).sum())
-        removals = int((decision == K.REMOVE).sum())
-        self.history.append(n, splits, removals, err, lower, upper)
-        self.next_id += splits
-        self.xy = self.wrap(out_xy - m)
-        self.ids = out_ids
-        return splits, removals, err, rms
+    def _update_domain(self) -> tuple[float, float]:
+        side = float(self.L + 2 * self.margin)
+        return side, side
 
-    def iterate(self, n: int | None = None) -> int:
-        """LBG iterations with the params' hysteresis schedule until at most
-        ``params.tolerance`` of the points split or were removed (0: none).
+    def _place(self, xy: np.ndarray) -> np.ndarray:
+        return self.wrap(xy - self.margin)
 
-        Returns the iterations run; equal to ``n`` (default params.max_iterations) when
-        the set did not converge.
-        """
-        n = self.params.max_iterations if n is None else n
-        for k in range(n):
-            lower, upper = self.params.hysteresis(self.schedule_iteration)
-            points = len(self.xy)
-            s, r, _, _ = self.step(lower, upper)
-            self.schedule_iteration += 1
-            if s + r <= self.params.tolerance * points:
-                return k + 1
-        return n
 
-    def refine(self, n: int | None = None):
-        """LBG iterations at the params' narrow refine band, then the settle iterations at
-        the settle band (as Stippler.refine)."""
-        p = self.params
-        n = p.refine_iterations if n is None else n
-        bands = [(p.refine_lower, p.refine_upper)] * n + [(p.settle_lower, p.settle_upper)] * p.settle_iterations
-        for k, (lower, upper) in enumerate(bands):
-            self.step(lower, upper, fraction=p.refine_fraction if k < n else 1.0)
+class TorusStippler(RecordingStippler, _TorusCells):
+    """LBG (and Lloyd) iterations for a constant density on the periodic square [0, L)^2.
 
-    def balance(self) -> int:
-        """Split the most overfull / remove the emptiest cells so the mean mass/ink ratio
-        becomes 1 (as :meth:`Stippler.balance` without a target); returns the change."""
-        n = len(self.xy)
-        self.step(0.0, math.inf, split=False, remove=False, balance_to="tone")
-        return len(self.xy) - n
+    The loop is :class:`~lbganim.stipple.Stippler`'s own (step, iterate, refine, balance,
+    relax, run); only the cell domain differs. The stippler's kernels compute Voronoi
+    cells clipped to a rectangle, whose border cells are cut off and pulled inwards; the
+    point-set measures of Fig. 7 assume a torus. Rather than write a second, periodic
+    Voronoi kernel, each pass runs the same kernel on a padded domain by ghost points:
+    the constant density is tiled onto [0, L + 2m)^2, the originals are shifted by (m, m)
+    and the wrapped copies (offsets of +-L in x and/or y) of every point that lands in the
+    padded domain are added after them. An original's cell is then exact as long as every
+    site within twice its cell's radius is present, i.e. the margin m exceeds twice the
+    largest cell radius; m is a few mean dot spacings (``margin_spacings``), and with
+    m = L (a full 3 x 3 tiling) the cells are always exact, since the minimal image of any
+    site seen from a point of a periodic cell lies within L/2 per axis of that point.
 
-    def run_library(self):
-        """The steps of :meth:`Stippler.run` (no target count): LBG to the params'
-        tolerance, refine iterations, balancing if ``params.balance``, relaxation."""
-        self.iterate()
-        self.refine()
-        if self.params.balance:
-            self.balance()
-        self.relax(self.params.relax_iterations)
+    Every pass checks that the originals' masses sum to one period's mass L^2 * rho
+    (relative tolerance :data:`MASS_TOL`); a missing ghost would make some original's cell
+    too large and break that sum, so on failure the margin is doubled (up to L) and the
+    pass repeated. Only the originals' statistics feed the stippler's per-cell rule; the
+    new positions are wrapped modulo L.
 
-    def relax(self, n: int, tolerance: float = 0.0) -> tuple[int, float]:
+    Scanlines sit at y = (t + 1/2) / ss of the padded domain; since L * ss is an integer
+    they are periodic too, and in x the integration is exact, so the iteration commutes
+    with a translation by any (dx, k / ss) modulo L up to rounding.
+    """
+
+    def __init__(self, n_target: int, *, pixels: int = 128, supersampling: int = 8,
+                 params: StippleParams | None = None, margin_spacings: float = 4.0, seed: int = 0,
+                 density: float = 1.0):
+        if n_target < 1 or pixels < 16 or supersampling < 1:
+            raise LbganimError("TorusStippler needs n_target >= 1, pixels >= 16, supersampling >= 1")
+        self.L = int(pixels)
+        self.ss = int(supersampling)
+        self.period_rho = float(density)
+        self.period_mass = self.L * self.L * self.period_rho
+        size = math.sqrt(4.0 * self.period_mass / (math.pi * n_target))
+        base = params or StippleParams()
+        self.margin_spacings = float(margin_spacings)
+        self.max_mass_error = 0.0   # worst relative mass-sum error of any accepted pass
+        self.margin_retries = 0
+        self.margin = 0
+        self.passes = 0
+        self.last_move = math.nan
+        super().__init__(np.full((self.L, self.L), self.period_rho, np.float32),
+                         base.replace(size=size, size_model="constant", seed=int(seed)))
+        self.cache_neighbours = False  # the padded stippler keeps its own lists
+
+    def step(self, *args, **kwargs):
+        """One LBG iteration (Lloyd with split=remove=False); also sets ``last_move``, the
+        RMS move of the kept points in dot spacings."""
+        before, spacing = self.xy, self.spacing
+        out = super().step(*args, **kwargs)
+        kept = self.last_decision == K.KEEP
+        if kept.any():
+            first = np.cumsum(self.last_counts) - self.last_counts
+            move = self.xy[first[kept]] - before[kept]
+            move -= self.L * np.round(move / self.L)
+            self.last_move = float(np.sqrt(np.mean(np.sum(move * move, axis=1)))) / spacing
+        else:
+            self.last_move = 0.0
+        return out
+
+    def relax(self, n: int, tolerance: float = 0.0, *, callback=None) -> tuple[int, float]:
         """Up to ``n`` Lloyd iterations; stops early when the RMS move drops below
         ``tolerance`` dot spacings. Returns (iterations, last RMS move)."""
         rms = math.nan
         for k in range(n):
-            _, _, _, rms = self.step(0.0, math.inf, split=False, remove=False)
+            self.step(0.0, math.inf, split=False, remove=False)
+            rms = self.last_move
+            if callback is not None:
+                callback(self)
             if rms < tolerance:
                 return k + 1, rms
         return n, rms
@@ -846,9 +793,9 @@ def section_point_quality(cfg: AnalysisConfig, seed: int) -> tuple[dict, dict]:
             p = lbg_params if variant == "lbg" else lbg_params.replace(tolerance=0.0)
             ts = TorusStippler(n, pixels=cfg.torus_pixels, supersampling=cfg.torus_supersampling,
                                params=p, seed=_seed(seed, key, r, 0))
-            ts.init_random(cfg.torus_initial_points, _rng(seed, key, r, 1))
+            ts.init_random(cfg.torus_initial_points, rng=_rng(seed, key, r, 1))
             if variant == "lbg":
-                ts.run_library()
+                ts.run()
                 its = next((i + 1 for i in range(len(ts.history)) if ts.history.splits[i] +
                             ts.history.removals[i] <= p.tolerance * ts.history.points[i]), None)
                 conv = its is not None
@@ -866,7 +813,7 @@ def section_point_quality(cfg: AnalysisConfig, seed: int) -> tuple[dict, dict]:
         t = time.perf_counter()
         tl = TorusStippler(n, pixels=cfg.torus_pixels, supersampling=cfg.torus_supersampling,
                            seed=_seed(seed, key, r, 2))
-        tl.init_random(n, _rng(seed, key, r, 3))
+        tl.init_random(n, rng=_rng(seed, key, r, 3))
         its, rms = tl.relax(cfg.lloyd_iterations, cfg.lloyd_tolerance)
         sets["lloyd"].append(tl.unit_points())
         info["lloyd"].append({"iterations": its, "final_rms_move": rms, "points": n,
@@ -919,7 +866,7 @@ def section_periodic_check(cfg: AnalysisConfig, seed: int) -> tuple[dict, dict]:
     rng = _rng(seed, SECTION_IDS["periodic"], 0)
     p = StippleParams(lower=0.7, upper=1.3)
     a = TorusStippler(n, pixels=L, supersampling=ss, params=p, seed=1)
-    a.init_random(n // 2, rng)
+    a.init_random(n // 2, rng=rng)
     start = a.xy.copy()
     sums = [a.mass_sum()]
     for _ in range(5):

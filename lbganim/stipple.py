@@ -266,14 +266,17 @@ class Stippler:
             self.set_density(self.rho, size_map=size_map if size_map is not None else keep)
 
     # -- points -------------------------------------------------------------------
-    def init_random(self, n: int | None = None, seed: int | None = None):
+    def init_random(self, n: int | None = None, seed: int | None = None, *,
+                    rng: np.random.Generator | None = None):
         """Start from ``n`` uniformly random points (default: params.initial_points).
 
-        Their ids continue from ``next_id``.
+        Drawn from ``rng``, or from a generator seeded by ``seed`` (default params.seed)
+        and the step counter. Their ids continue from ``next_id``.
         """
         n = self.params.initial_points if n is None else n
-        seed = self.params.seed if seed is None else seed
-        rng = np.random.default_rng([seed, self.step_counter])
+        if rng is None:
+            seed = self.params.seed if seed is None else seed
+            rng = np.random.default_rng([seed, self.step_counter])
         xy = rng.random((n, 2)) * (self.width, self.height)
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
@@ -378,9 +381,6 @@ class Stippler:
             grid = self._grid(max(grid[0] / math.sqrt(busy / 2.0), 0.5))
         return grid
 
-    def _bucket_size(self) -> float:
-        return self._buckets()[0]
-
     def diameters(self, stats=None) -> np.ndarray:
         stats = self.stats if stats is None else stats
         return cell_diameters(stats, self.params, self.width, self.height, self.size_scale,
@@ -405,8 +405,9 @@ class Stippler:
             raise LbganimError("no points left to stipple with")
         d = self.diameters(stats)
         target = ink(d)
+        width, height = self._update_domain()
         out_xy, out_ids, decision, counts = lbg_update(
-            stats, target, lower, upper, self.ids, self.next_id, self.width, self.height,
+            stats, target, lower, upper, self.ids, self.next_id, width, height,
             self.params.seed, self.step_counter, split=split, remove=remove, balance_to=balance_to,
             fraction=fraction, adjust=adjust)
         err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
@@ -415,7 +416,8 @@ class Stippler:
         removals = int((decision == K.REMOVE).sum())
         self.history.append(n, splits, removals, err, lower, upper)
         self.next_id += splits
-        self.xy, self.ids = out_xy, out_ids
+        self.last_decision, self.last_counts = decision, counts
+        self.xy, self.ids = self._place(out_xy), out_ids
         if self._neighbours is not None:
             # each new point came from one cell: its siblings and its cell's neighbours'
             # points are the next pass's candidates
@@ -432,6 +434,16 @@ class Stippler:
         self.last_ratio = np.repeat(stats[:, V.MASS] / target, counts)
         self.stats = None
         return splits, removals, err
+
+    # -- the cell domain (a subclass may use another, e.g. the torus of analysis) -----
+    def _update_domain(self) -> tuple[float, float]:
+        """The rectangle [0, w] x [0, h] of the statistics' coordinates, which the
+        update keeps new points in."""
+        return float(self.width), float(self.height)
+
+    def _place(self, xy: np.ndarray) -> np.ndarray:
+        """The update's new points (in the statistics' coordinates) as the stippler's."""
+        return xy
 
     def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust):
         """One iteration over the active cells only: the others keep their points, ids,

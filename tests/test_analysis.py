@@ -29,7 +29,7 @@ def test_periodic_cells_add_up_to_one_period(n_start):
     single point (the full 3 x 3 tiling), a few points with huge cells and a dense set."""
     rng = np.random.default_rng(n_start)
     ts = A.TorusStippler(256, pixels=64, supersampling=4, seed=3)
-    ts.init_random(n_start, rng)
+    ts.init_random(n_start, rng=rng)
     for _ in range(4):
         stats = ts.compute_stats()
         assert stats[:, V.MASS].sum() == pytest.approx(64 * 64, rel=1e-9, abs=0)
@@ -84,11 +84,11 @@ def test_periodic_lbg_keeps_the_stipplers_rules():
     split/remove); one point in a cell that holds too much ink splits in two."""
     ts = A.TorusStippler(64, pixels=32, supersampling=4)
     ts.set_points(np.random.default_rng(0).random((64, 2)) * 32)
-    s, r, _, _ = ts.step(0.0, math.inf, split=False, remove=False)
+    s, r, _ = ts.step(0.0, math.inf, split=False, remove=False)
     assert (s, r) == (0, 0) and len(ts.xy) == 64
     ts = A.TorusStippler(64, pixels=32, supersampling=4)
     ts.set_points([[5.0, 7.0]])
-    s, r, _, _ = ts.step(0.7, 1.3)
+    s, r, _ = ts.step(0.7, 1.3)
     assert (s, r) == (1, 0) and len(ts.xy) == 2
     assert sorted(ts.ids.tolist()) == [0, 1]
 
@@ -176,12 +176,12 @@ def test_lbg_on_the_torus_is_blue_noise_and_less_regular_than_lloyd():
     for r in range(R):
         ts = A.TorusStippler(n, pixels=L, supersampling=8, params=StippleParams(lower=0.9, upper=1.1,
                                                                                 tolerance=0.0), seed=r)
-        ts.init_random(40, rng)
+        ts.init_random(40, rng=rng)
         ts.iterate()
         ts.relax(3)
         lbg.append(ts.unit_points())
         tl = A.TorusStippler(n, pixels=L, supersampling=8)
-        tl.init_random(n, rng)
+        tl.init_random(n, rng=rng)
         tl.relax(150)
         lloyd.append(tl.unit_points())
         white.append(rng.random((n, 2)))

@@ -114,7 +114,7 @@ def test_bucket_grid_of_an_exact_quotient(rng):
     xy = np.array([(x, y) for y in g for x in g])
     st = Stippler(rho, StippleParams())
     st.set_points(xy + rng.normal(0, 0.01, xy.shape))
-    assert 160 / st._bucket_size() == pytest.approx(41)
+    assert 160 / st._buckets()[0] == pytest.approx(41)
     s = st.compute_stats()
     assert s[:, V.MASS].sum() == pytest.approx(160 * 160, rel=1e-9)
     assert np.all(s[:, V.MASS] > 0)
