@@ -25,6 +25,7 @@ import numpy as np
 
 from .errors import LbganimError
 from .io.atomic import write_text
+from .io.patterns import sidecar
 from .io.points import load_points, save_points
 from .render import raster, svg
 
@@ -201,7 +202,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         last = [k for k in (done - 1, done) if k >= first]
         remove_leftovers([pdir / "config.toml"] + [pdir / POINTS_NAME.format(k) for k in last]
                          + [p for o in outputs
-                            for p in ([o.path, _sidecar(o.path)] if o.kind == "video"
+                            for p in ([o.path, sidecar(o.path)] if o.kind == "video"
                                       else [o.frame_path(k) for k in last])])
     if pdir is not None:
         pdir.mkdir(parents=True, exist_ok=True)
@@ -215,7 +216,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     for o in outputs:
         if o.kind == "video" and config_text is not None:
             p = Path(o.path)
-            write_text(_sidecar(p), config_text)
+            write_text(sidecar(p), config_text)
 
     sinks = [BackgroundSink(open_sink(o.path, fps=fps, size=(int(round(w * rp.scale)),
                                                              int(round(h * rp.scale))),
@@ -307,12 +308,6 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     if stats.frames + stats.resumed == 0:
         raise LbganimError("the source gave no frames")
     return stats
-
-
-def _sidecar(path) -> Path:
-    """NAME.config.toml beside a video output: the parameters it was made with."""
-    p = Path(path)
-    return p.with_name(p.stem + ".config.toml")
 
 
 def _write_png(path, img):

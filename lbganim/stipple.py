@@ -249,7 +249,7 @@ class Stippler:
         extra = self.params.size_model in ("variance", "map")
         self.tables = np.empty((self.height, self.width + 1, V.N_TABLES if extra else 3))
         V.prefix_tables(self.rho, self.size_map, self.tables)
-        self.total_mass = float(self.tables[:, -1, V._T0].sum())
+        self.total_mass = V.table_mass(self.tables)
         self.image_variance = (float(np.var(rho, dtype=np.float64))
                                if self.params.size_model == "variance" else 1.0)
         self.stats = None

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import params as P
 from ..errors import LbganimError
+from ..io.patterns import sidecar
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -135,12 +136,6 @@ def refuse_overwrite(outputs, inputs):
                 hit = by_inode.get((st.st_dev, st.st_ino))
         if hit is not None:
             raise LbganimError(f"output {o} would overwrite the input {hit}: choose another output name")
-
-
-def sidecar(path) -> Path:
-    """NAME.config.toml beside an output: where the parameters used are saved."""
-    p = Path(path)
-    return p.with_name(p.stem + ".config.toml")
 
 
 def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, what):

@@ -17,6 +17,12 @@ _FIELD = re.compile(r"%%|%(0?\d*)d|\{frame(?::([^}]*))?\}")
 DIRECTORY_NAME = "frame_{0:06d}"
 
 
+def sidecar(path) -> Path:
+    """NAME.config.toml beside an output: where the parameters it was made with are saved."""
+    p = Path(path)
+    return p.with_name(p.stem + ".config.toml")
+
+
 def _fields(text: str):
     return [m for m in _FIELD.finditer(text) if m.group(0) != "%%"]
 

@@ -80,6 +80,11 @@ def prefix_tables(rho, size_map, out):
                 out[r, c + 1, _TM] = sm
 
 
+def table_mass(tables: np.ndarray) -> float:
+    """The density's total mass (its integral over the domain) from its prefix tables."""
+    return float(tables[:, -1, _T0].sum())
+
+
 @jit
 def build_buckets(xy, bucket_size, gw, gh, start, order):
     """Counting sort of the sites into a gw x gh grid of square buckets.
