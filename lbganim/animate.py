@@ -140,14 +140,9 @@ class Animator:
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
         """Continue after a saved frame (its points file and its source frame)."""
-        from .stipple import History
-
         from .active import ActiveGrid
 
-        n = len(points["id"])
-        self.prev = Result(xy=points["xy"], diameter=points["diameter"], id=points["id"],
-                           width=width, height=height, history=History(),
-                           mass_ratio=points.get("mass_ratio", np.ones(n)), next_id=int(points["next_id"]))
+        self.prev = Result.from_points(points, width, height)
         self.step_counter = int(points["step_counter"])
         self.size_scale = float(points["size_scale"])
         self.detector.restore(points["differences"], grey_u8)
@@ -201,13 +196,10 @@ class Animator:
         self.prev_grey_u8 = grey_u8
         return out
 
-    def _new_stippler(self, rho, size_map):
+    def _new_stippler(self, rho, size_map, **counters):
         if size_map is None and self.sp.size_model == "map":
             size_map = self._size_map(rho.shape)
-        st = Stippler(rho, self.sp, size_map=size_map)
-        st.step_counter = self.step_counter
-        st.size_scale = self.size_scale
-        return st
+        return Stippler(rho, self.sp, size_map=size_map, **counters)
 
     def _size_map(self, shape):
         """The size-map image of ``stipple.size_map`` at the frames' size (read once)."""
@@ -225,10 +217,8 @@ class Animator:
         if self.prev is not None and self.prev.next_id > origin:
             raise P.LbganimError(f"the shot before frame {first} used more ids than a shot may "
                                  f"(next id {self.prev.next_id} > {origin})")
-        st = self._new_stippler(rho, size_map)
-        st.next_id = origin
-        st.step_counter = origin  # the random start and split jitter of a shot: seed and `first` only
-        st.size_scale = 1.0
+        # the random start and split jitter of a shot: the seed and `first` only
+        st = self._new_stippler(rho, size_map, step_counter=origin, next_id=origin)
         st.init_random()
         res = st.run()
         self.step_counter = st.step_counter
@@ -270,14 +260,15 @@ class Animator:
                                    change_threshold=ap.change_threshold, grow=ap.active_grow)
         t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
-        st = self._new_stippler(rho, size_map)
-        st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id)
+        st = self._new_stippler(rho, size_map, step_counter=self.step_counter,
+                                size_scale=self.size_scale)
+        known = {}
+        if use_active:
+            known = dict(diameter=np.asarray(prev.diameter)[keep], mass_ratio=np.asarray(prev.mass_ratio)[keep],
+                         active=self.grid.active_points(cells, xy[keep]))
+        st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id, **known)
         if len(st.xy) == 0:  # everything left the picture: start again
             st.init_random()
-        elif use_active:
-            st.last_diameter = np.asarray(prev.diameter, np.float64)[keep]
-            st.last_ratio = np.asarray(prev.mass_ratio, np.float64)[keep]
-            st.active = self.grid.active_points(cells, st.xy)
         start_xy, start_ids = st.xy, st.ids
         n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
         lo, hi = ap.frame_lower, ap.frame_upper

@@ -67,6 +67,15 @@ class Result:
     def __len__(self):
         return len(self.xy)
 
+    @classmethod
+    def from_points(cls, points: dict, width: int, height: int) -> "Result":
+        """The set a points file holds (DESIGN.md fields), to continue an animation from."""
+        n = len(points["id"])
+        return cls(xy=np.asarray(points["xy"], np.float64), diameter=np.asarray(points["diameter"]),
+                   id=np.asarray(points["id"], np.int64), width=width, height=height,
+                   history=History(), mass_ratio=np.asarray(points.get("mass_ratio", np.ones(n))),
+                   next_id=int(points["next_id"]))
+
 
 def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, height: float,
                    scale: float = 1.0, image_variance: float = 1.0) -> np.ndarray:
@@ -211,16 +220,19 @@ class Stippler:
     params : StippleParams
     size_map : float32 (H, W), optional
         Brightness in [0, 1] for the size model "map".
+    step_counter, next_id, size_scale : where an animation's previous frame or shot left
+        the split jitter's counter, the first fresh id and the dot-size scale.
     """
 
-    def __init__(self, density, params: StippleParams = StippleParams(), *, size_map=None):
+    def __init__(self, density, params: StippleParams = StippleParams(), *, size_map=None,
+                 step_counter: int = 0, next_id: int = 0, size_scale: float = 1.0):
         self.params = params
         self.xy = np.zeros((0, 2))
         self.ids = np.zeros(0, np.int64)
-        self.next_id = 0
-        self.step_counter = 0  # seeds the split jitter; part of an animation's state
+        self.next_id = int(next_id)
+        self.step_counter = int(step_counter)  # seeds the split jitter; part of an animation's state
         self.schedule_iteration = 0
-        self.size_scale = 1.0
+        self.size_scale = float(size_scale)
         self.history = History()
         self.stats = None
         self.cache_neighbours = True  # False: every cell is searched from nothing
@@ -280,11 +292,15 @@ class Stippler:
         xy = rng.random((n, 2)) * (self.width, self.height)
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
-    def set_points(self, xy, ids=None, next_id=None, *, neighbours: NeighbourCache | None = None):
+    def set_points(self, xy, ids=None, next_id=None, *, neighbours: NeighbourCache | None = None,
+                   diameter=None, mass_ratio=None, active=None):
         """Start from a given point set; ids default to 0..N-1.
 
         ``neighbours`` (from :meth:`neighbour_cache`, e.g. the previous frame's) speeds up
-        the first statistics pass; points are matched to it by id.
+        the first statistics pass; points are matched to it by id. ``diameter`` and
+        ``mass_ratio`` (one per point: the sizes an animation's previous frame gave them)
+        let :meth:`step` work on the ``active`` points only (bool, one per point); the
+        others keep their points, sizes and ratios exactly.
         """
         xy = np.asarray(xy, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[1] != 2:
@@ -301,8 +317,15 @@ class Stippler:
             raise LbganimError("point ids must be unique")
         self.xy = np.ascontiguousarray(xy[keep])
         self.ids = np.ascontiguousarray(ids[keep])
-        self.last_diameter = None
-        self.active = None
+        self.last_diameter = self.last_ratio = self.active = None
+        if active is not None:
+            if diameter is None or mass_ratio is None:
+                raise LbganimError("an active set needs the points' diameters and mass ratios")
+            known = [np.asarray(a) for a in (diameter, mass_ratio, active)]
+            if any(a.shape != (len(xy),) for a in known):
+                raise LbganimError("diameters, mass ratios and active flags need one entry per point")
+            self.last_diameter, self.last_ratio = (np.asarray(a, np.float64)[keep] for a in known[:2])
+            self.active = known[2].astype(bool)[keep]
         floor = int(ids.max()) + 1 if len(ids) else 0
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
