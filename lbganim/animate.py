@@ -48,14 +48,13 @@ def prepare_frames(frames, animator: "Animator"):
     """Yield (index, :class:`Prepared`) for (index, frame) pairs.
 
     Density and optical flow depend on the frames alone, not on the dots, so they could
-    run ahead of the stippling. Frames may also be (rho, grey_u8) pairs (procedural
-    sources).
+    run ahead of the stippling.
     """
     prev = None
     needs_frames = getattr(animator.flow, "needs_frames", True)
     for index, frame in frames:
         t0 = time.perf_counter()
-        rho, grey = frame if isinstance(frame, tuple) else animator.density_of(frame)
+        rho, grey = animator.density_of(frame)
         t = {"density": time.perf_counter() - t0}
         flow = None
         if prev is not None and needs_frames:
@@ -110,12 +109,16 @@ class Animator:
     density : DensityParams.
     animate : AnimateParams.
     flow : a :class:`~lbganim.flow.FlowProvider`; analytic ones need no frames.
+    darkness : callable(frame) -> (darkness float32 (H, W), grey uint8 (H, W)), optional
+        For a source whose frames are not pictures (the Mandelbrot zoom's frames are its
+        darkness already); default: the picture's darkness by ``density``.
     """
 
     def __init__(self, stipple: P.StippleParams, density: P.DensityParams, animate: AnimateParams,
-                 flow: FlowProvider):
+                 flow: FlowProvider, *, darkness=None):
         self.sp, self.dp, self.ap = stipple, density, animate
         self.flow = flow
+        self._darkness = darkness
         self.stippler: Stippler | None = None
         self.prev_grey_u8 = None
         self.prev: Result | None = None
@@ -156,9 +159,11 @@ class Animator:
 
     # -- the loop ------------------------------------------------------------------
     def density_of(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(darkness float32 (H, W), grey uint8 (H, W)) of an RGB/grey frame."""
+        """(darkness float32 (H, W), grey uint8 (H, W)) of a frame."""
         from .density import darkness_table, frame_density
 
+        if self._darkness is not None:
+            return self._darkness(frame)
         if self._lut is None:
             self._lut = darkness_table(self.dp)  # 256 entries: the uint8 RGB fast path
         return frame_density(frame, self.dp, self._lut)

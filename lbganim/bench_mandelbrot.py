@@ -19,7 +19,7 @@ def run(quick: bool = False) -> None:
 
     from . import params as P
     from .animate import Animator
-    from .mandelbrot import zoom_frames as frames
+    from .mandelbrot import zoom_darkness, zoom_frames as frames
     from .params import AnimateParams, MandelbrotParams
     from .flow import ZoomFlow
     from .warmup import warmup
@@ -33,7 +33,8 @@ def run(quick: bool = False) -> None:
     w, h = mp.size()
     gen = frames(mp)
     t0 = time.perf_counter()
-    k, (rho, grey) = next(gen)
+    k, rho = next(gen)
+    grey = zoom_darkness(rho)[1]
     t_fractal0 = time.perf_counter() - t0
     dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * DOTS))
     anim = Animator(P.StippleParams(size=dot), P.DensityParams(), AnimateParams(),
@@ -47,7 +48,8 @@ def run(quick: bool = False) -> None:
     while True:
         t0 = time.perf_counter()
         try:
-            k, (rho, grey) = next(gen)
+            k, rho = next(gen)
+            grey = zoom_darkness(rho)[1]
         except StopIteration:
             break
         t1 = time.perf_counter()

@@ -170,7 +170,8 @@ def main(argv=None):
     sp = P.StippleParams(size=a.size)
     moved = None
     if a.clip == "mandelbrot":
-        from .cli.mandelbrot import MandelbrotParams, frames
+        from .mandelbrot import zoom_darkness, zoom_frames as frames
+        from .params import MandelbrotParams
         from .flow import ZoomFlow
 
         mp = MandelbrotParams(frames=a.frames)
@@ -178,10 +179,10 @@ def main(argv=None):
         flow = ZoomFlow((w / 2, h / 2), mp.zoom, w, h)
         src = frames(mp)
         moved = lambda xy, index: flow.move(xy)  # noqa: E731
-        anim = Animator(sp, P.DensityParams(), ap, flow)
+        anim = Animator(sp, P.DensityParams(), ap, flow, darkness=zoom_darkness)
         rows = measure(src, anim, every=a.every, stills=not a.no_stills, png_dir=a.png, moved=moved, cache=a.cache)
     else:
-        from .cli.video import parse_resize
+        from .io.frames import parse_resize
         from .flow import make_flow
         from .io.frames import open_source
 

@@ -392,9 +392,16 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
     return out
 
 
+def zoom_darkness(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(darkness, grey uint8) of a zoom frame, which is its darkness already (the
+    ``darkness`` of an :class:`~lbganim.animate.Animator` of the zoom)."""
+    return rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8)
+
+
 def zoom_frames(mp):
-    """Yield (k, (darkness, grey_u8)) of every frame of the zoom ``mp``
-    (a :class:`~lbganim.params.MandelbrotParams`)."""
+    """Yield (k, darkness float32 (H, W)) of every frame of the zoom ``mp``
+    (a :class:`~lbganim.params.MandelbrotParams`); an Animator reads them with
+    :func:`zoom_darkness`."""
     w, h = mp.size()
     for k in range(mp.frames):
         view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=mp.center,
@@ -403,4 +410,4 @@ def zoom_frames(mp):
                              max_iter=escape_budget(view.width, mp.start_width, mp.escape_base),
                              period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
                              line_px=mp.line_px)
-        yield k, (rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8))
+        yield k, rho

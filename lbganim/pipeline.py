@@ -155,8 +155,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
 
     Parameters
     ----------
-    frames : iterable of (index, frame) where frame is an RGB/grey uint8 image, or of
-        (index, (rho, grey_u8)) for procedural sources that make their density directly.
+    frames : iterable of (index, frame); the animator turns a frame into its darkness
+        (an RGB/grey picture by its DensityParams, or by its own ``darkness``).
     animator : :class:`~lbganim.animate.Animator`
     outputs : list of :class:`Output`
     fps : float; size : (W, H) of the frames.

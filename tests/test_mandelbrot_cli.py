@@ -87,8 +87,8 @@ def test_mapping_options_reach_the_density():
     from lbganim.cli.mandelbrot import MandelbrotParams, frames
 
     base = dict(resolution="64x36", frames=1, start_width=4.5)
-    _, (dark, _) = next(frames(MandelbrotParams(**base)))
-    _, (light, _) = next(frames(MandelbrotParams(**base, inside=0.3, paper=0.0)))
+    _, dark = next(frames(MandelbrotParams(**base)))
+    _, light = next(frames(MandelbrotParams(**base, inside=0.3, paper=0.0)))
     inside = dark >= 0.999  # the set's interior at the default inside = 1
     assert inside.any()
     assert np.allclose(light[inside], 0.3, atol=0.02)
@@ -114,7 +114,7 @@ def test_density_out_writes_each_frames_density(tmp_path):
     rc = main(["mandelbrot", "--density-out", str(tmp_path / "dens" / "%04d.png"), "-q", *args])
     assert rc == 0
     mp = MandelbrotParams(resolution="96x54", frames=3, zoom=1.05, start_width=0.05)
-    for k, (rho, _) in frames(mp):
+    for k, rho in frames(mp):
         img = iio.imread(tmp_path / "dens" / f"{k:04d}.png")
         assert img.shape == (54, 96) and img.dtype == np.uint8
         # black is full ink: grey = 1 - density, to the 8-bit step

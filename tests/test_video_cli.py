@@ -393,7 +393,6 @@ def test_metrics_of_the_coherent_render(render, clip, tmp_path, capsys):
 def zoom_render(points_dir, s, n=6, fresh=False):
     """Points files of an analytic zoom (ZoomFlow, densities handed in) via render_animation."""
     from lbganim.animate import AnimateParams, Animator
-    from lbganim.density import darkness
     from lbganim.flow import ZoomFlow
     from lbganim.params import DensityParams, StippleParams
     from lbganim.pipeline import render_animation
@@ -405,7 +404,7 @@ def zoom_render(points_dir, s, n=6, fresh=False):
     def frames():
         for t in range(n):
             g = texture(c[0] + (gx - c[0]) / s ** t, c[1] + (gy - c[1]) / s ** t).astype(np.float32)
-            yield t, (darkness(g, dp), (g * 255 + 0.5).astype(np.uint8))
+            yield t, g  # a grey picture: the animator takes its darkness by dp
 
     def animator():
         return Animator(StippleParams(size=3.0), dp, AnimateParams(), ZoomFlow(tuple(c), s, W, H))
@@ -417,8 +416,8 @@ def zoom_render(points_dir, s, n=6, fresh=False):
     from lbganim.io.points import save_points
 
     base = 0
-    for t, (rho, grey) in frames():
-        res = animator().frame(t, rho=rho, grey_u8=grey).result
+    for t, g in frames():
+        res = animator().frame(t, g).result
         save_points(points_dir / f"frame_{t:06d}.npz", res.xy, res.diameter, res.id + base, W, H, frame=t)
         base += res.next_id
 

@@ -186,7 +186,7 @@ def _plan(args, video, inp, name, outs, pdir) -> dict:
     checks before any work compare (the input's files, the other files the run reads)."""
     from ..io.frames import open_source
     from ..pipeline import parse_outputs
-    from .video import parse_resize
+    from ..io.frames import parse_resize
 
     outputs = parse_outputs(outs)
     groups = video.resolve_groups(args)

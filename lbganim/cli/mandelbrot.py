@@ -5,7 +5,7 @@ import sys
 
 from .. import params as P
 from ..errors import LbganimError
-from ..mandelbrot import zoom_frames as frames  # noqa: F401 - the zoom's frames, once
+from ..mandelbrot import zoom_darkness, zoom_frames as frames  # noqa: F401 - the zoom's frames, once
 from ..params import MandelbrotParams  # noqa: F401 - defined with every group in params
 from . import _common as C
 
@@ -58,7 +58,7 @@ def run(args) -> int:
     config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
     warmup()
     stats = render_animation(
-        frames(mp), Animator(sp, P.DensityParams(), ap, flow), outputs, fps=mp.fps, size=(w, h),
+        frames(mp), Animator(sp, P.DensityParams(), ap, flow, darkness=zoom_darkness), outputs, fps=mp.fps, size=(w, h),
         points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
         total=mp.frames, progress=C.show_progress(args), label="zoom", density_out=args.density_out)
     if not args.quiet:

@@ -91,7 +91,7 @@ def measure(args):
             rows.append(M.pair(a, b, moved=zf.move(a["xy"]) if len(a["xy"]) else a["xy"]))
         return rows, M.summarize(rows)
     from ..io.frames import open_source
-    from .video import parse_resize
+    from ..io.frames import parse_resize
 
     flow = make_flow(args.flow)
     src = open_source(args.source, start=args.start, frames=len(frames), resize=parse_resize(args.resize))

@@ -44,24 +44,6 @@ def add_output_args(p):
                    help="continue an interrupted render from the last frame in --points-dir")
 
 
-def parse_resize(text):
-    if text is None:
-        return None
-    t = text.lower().strip()
-    try:
-        if "x" in t:
-            w, h = (int(v) for v in t.split("x"))
-            if w <= 0 or h <= 0:
-                raise ValueError
-            return (w, h)
-        s = float(t)
-        if not 0 < s <= 4:
-            raise ValueError
-        return s
-    except ValueError:
-        raise LbganimError(f"--resize must be a factor in (0, 4] or WIDTHxHEIGHT (got {text!r})") from None
-
-
 #: frame counts beyond this are typos (ffmpeg takes 32-bit counts; 10 years at 60 fps fit)
 MAX_FRAMES = 2**31 - 1
 
@@ -81,7 +63,7 @@ def run(args) -> int:
     from ..animate import Animator
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
-    from ..io.frames import open_source
+    from ..io.frames import open_source, parse_resize
     from ..pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 

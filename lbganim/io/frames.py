@@ -799,3 +799,22 @@ def open_source(spec, *, start: int = 0, frames: int | None = None, resize=None,
     if p.exists():
         raise LbganimError(f"{text}: not a regular file or directory")
     raise LbganimError(f"{text}: no such file or directory")
+
+
+def parse_resize(text):
+    """A --resize value: a factor in (0, 4] or (W, H) from "WIDTHxHEIGHT"; None stays None."""
+    if text is None:
+        return None
+    t = text.lower().strip()
+    try:
+        if "x" in t:
+            w, h = (int(v) for v in t.split("x"))
+            if w <= 0 or h <= 0:
+                raise ValueError
+            return (w, h)
+        s = float(t)
+        if not 0 < s <= 4:
+            raise ValueError
+        return s
+    except ValueError:
+        raise LbganimError(f"--resize must be a factor in (0, 4] or WIDTHxHEIGHT (got {text!r})") from None
