@@ -263,26 +263,17 @@ class RecordingStippler(Stippler):
     """:class:`~lbganim.stipple.Stippler` that records, per iteration, the paper's error.
 
     ``abs_error[k]`` is ``mean((m_i - ink_i)^2)`` (pixel^4) of the set at the start of
-    iteration ``k``, from the statistics pass :meth:`step` makes anyway (so it pairs with
-    ``history.error[k]``, the relative version).
+    iteration ``k``, told by the stippler's observer hook from the statistics pass each
+    iteration makes anyway (so it pairs with ``history.error[k]``, the relative version).
     """
 
     def __init__(self, *args, **kwargs):
-        self.abs_error: list[float] = []
-        self._last_abs = math.nan
         super().__init__(*args, **kwargs)
+        self.abs_error: list[float] = []
+        self.observers.append(self._record)
 
-    def compute_stats(self):
-        stats = super().compute_stats()
-        if len(stats):
-            target = ink(self.diameters(stats))
-            self._last_abs = float(np.mean((stats[:, V.MASS] - target) ** 2))
-        return stats
-
-    def step(self, *args, **kwargs):
-        out = super().step(*args, **kwargs)
-        self.abs_error.append(self._last_abs)
-        return out
+    def _record(self, st, stats, target):
+        self.abs_error.append(float(np.mean((stats[:, V.MASS] - target) ** 2)))
 
     def current_error(self) -> tuple[float, float]:
         """(relative, absolute) error of the current set (one more statistics pass)."""

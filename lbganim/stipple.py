@@ -242,6 +242,9 @@ class Stippler:
         # points exactly; None: all. Maintained by step(); needs last_diameter/last_ratio.
         self.active = None
         self.cells_computed = 0  # cell statistics computed so far (all or active cells)
+        #: callables (stippler, stats, target) told of every iteration's cells and their
+        #: dots' ink before the update (for measurements such as the paper's error curves)
+        self.observers: list = []
         self.set_density(density, size_map=size_map)
 
     # -- density ------------------------------------------------------------------
@@ -428,6 +431,8 @@ class Stippler:
             raise LbganimError("no points left to stipple with")
         d = self.diameters(stats)
         target = ink(d)
+        for observe in self.observers:
+            observe(self, stats, target)
         width, height = self._update_domain()
         out_xy, out_ids, decision, counts = lbg_update(
             stats, target, lower, upper, self.ids, self.next_id, width, height,
@@ -485,6 +490,8 @@ class Stippler:
         if n:
             d = self.diameters(stats)
             target = ink(d)
+            for observe in self.observers:
+                observe(self, stats, target)
             out_xy, out_ids, decision, counts = lbg_update(
                 stats, target, lower, upper, self.ids[idx], self.next_id, self.width, self.height,
                 self.params.seed, self.step_counter, split=split, remove=remove,
