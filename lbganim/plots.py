@@ -1,4 +1,4 @@
-"""Plots of :mod:`lbganim.analysis` results (matplotlib, the optional extra ``plots``).
+"""Plots of :mod:`lbganim.evaluation` results (matplotlib, the optional extra ``plots``).
 
 Importing this module imports matplotlib with the non-interactive Agg backend; callers
 that must work without matplotlib import it lazily and catch ``ImportError``.

@@ -1,4 +1,4 @@
-"""The paper's evaluation (lbganim.analysis, lbganim analyze): the periodic iteration, and the
+"""The paper's evaluation (lbganim.evaluation, lbganim analyze): the periodic iteration, and the
 claims of sections 3.3-3.5 measured in small configurations.
 
 Every test checks a property measured on fresh output; none compares against numbers
@@ -11,7 +11,14 @@ import sys
 import numpy as np
 import pytest
 
-from lbganim import analysis as A
+from lbganim.evaluation import run_analysis
+from lbganim.evaluation.common import (AnalysisConfig, RecordingStippler, dot_size_for,
+                                       floyd_steinberg, ink_shares, quadratic_ramp,
+                                       ramp_quarter_shares, rejection_sample, sample_density,
+                                       weighted_lloyd)
+from lbganim.evaluation.report import _jsonable
+from lbganim.evaluation.tone import section_bias, section_tone_ramp
+from lbganim.stipple.torus import MASS_TOL, TorusStippler
 from lbganim.kernels import voronoi as V
 from lbganim.metrics import pointset as M
 from lbganim.params import StippleParams
@@ -28,14 +35,14 @@ def test_periodic_cells_add_up_to_one_period(n_start):
     """The originals' cells tile the torus: their masses sum to one period's mass, for a
     single point (the full 3 x 3 tiling), a few points with huge cells and a dense set."""
     rng = np.random.default_rng(n_start)
-    ts = A.TorusStippler(256, pixels=64, supersampling=4, seed=3)
+    ts = TorusStippler(256, pixels=64, supersampling=4, seed=3)
     ts.init_random(n_start, rng=rng)
     for _ in range(4):
         stats = ts.compute_stats()
         assert stats[:, V.MASS].sum() == pytest.approx(64 * 64, rel=1e-9, abs=0)
         assert np.all(stats[:, V.MASS] > 0)
         ts.step(0.7, 1.3)
-    assert ts.max_mass_error <= A.MASS_TOL
+    assert ts.max_mass_error <= MASS_TOL
 
 
 def test_periodic_cells_match_brute_force_torus_voronoi():
@@ -43,7 +50,7 @@ def test_periodic_cells_match_brute_force_torus_voronoi():
     fine grid with the torus metric (constant density 1)."""
     L, n = 32, 24
     rng = np.random.default_rng(7)
-    ts = A.TorusStippler(n, pixels=L, supersampling=8)
+    ts = TorusStippler(n, pixels=L, supersampling=8)
     ts.set_points(rng.random((n, 2)) * L)
     mass = ts.compute_stats()[:, V.MASS]
     g = 256  # samples per side
@@ -68,7 +75,7 @@ def test_periodic_iteration_is_translation_invariant():
     v = np.array([17.3141, 23.75])
     out = []
     for shift in (np.zeros(2), v):
-        ts = A.TorusStippler(n, pixels=L, supersampling=ss, params=StippleParams(lower=0.7, upper=1.3), seed=5)
+        ts = TorusStippler(n, pixels=L, supersampling=ss, params=StippleParams(lower=0.7, upper=1.3), seed=5)
         ts.set_points(start + shift)
         ts.iterate(8)
         ts.relax(2)
@@ -82,11 +89,11 @@ def test_periodic_iteration_is_translation_invariant():
 def test_periodic_lbg_keeps_the_stipplers_rules():
     """The periodic step uses the same decision: with the band [0, inf) it is Lloyd (no
     split/remove); one point in a cell that holds too much ink splits in two."""
-    ts = A.TorusStippler(64, pixels=32, supersampling=4)
+    ts = TorusStippler(64, pixels=32, supersampling=4)
     ts.set_points(np.random.default_rng(0).random((64, 2)) * 32)
     s, r, _ = ts.step(0.0, math.inf, split=False, remove=False)
     assert (s, r) == (0, 0) and len(ts.xy) == 64
-    ts = A.TorusStippler(64, pixels=32, supersampling=4)
+    ts = TorusStippler(64, pixels=32, supersampling=4)
     ts.set_points([[5.0, 7.0]])
     s, r, _ = ts.step(0.7, 1.3)
     assert (s, r) == (1, 0) and len(ts.xy) == 2
@@ -95,27 +102,27 @@ def test_periodic_lbg_keeps_the_stipplers_rules():
 
 # -- initial sets ------------------------------------------------------------------------------
 def test_rejection_sampling_and_error_diffusion_follow_the_density():
-    rho = A.quadratic_ramp(256, 64)
-    want = A.ramp_quarter_shares(rho)
-    xy = A.rejection_sample(rho, 4000, np.random.default_rng(0))
+    rho = quadratic_ramp(256, 64)
+    want = ramp_quarter_shares(rho)
+    xy = rejection_sample(rho, 4000, np.random.default_rng(0))
     assert xy.shape == (4000, 2)
-    assert np.abs(A.ink_shares(xy, np.ones(len(xy)), 256) - want).max() < 0.02
-    fs = A.floyd_steinberg(rho, 1000)
+    assert np.abs(ink_shares(xy, np.ones(len(xy)), 256) - want).max() < 0.02
+    fs = floyd_steinberg(rho, 1000)
     assert abs(len(fs) - 1000) <= 60
-    assert np.abs(A.ink_shares(fs, np.ones(len(fs)), 256) - want).max() < 0.02
+    assert np.abs(ink_shares(fs, np.ones(len(fs)), 256) - want).max() < 0.02
     assert len(np.unique(fs, axis=0)) == len(fs)
 
 
 # -- claims of the paper ---------------------------------------------------------------------
-SMALL = A.AnalysisConfig.quick_config(ramp_width=256, ramp_height=64, ramp_runs=4, bias_widths=(0.6, 1.0),
+SMALL = AnalysisConfig.quick_config(ramp_width=256, ramp_height=64, ramp_runs=4, bias_widths=(0.6, 1.0),
                                       bias_runs=2, bias_image_width=96, bias_image_points=600)
 
 
 def test_tone_ramp_quarters_get_their_share_of_ink():
     """Fig. 6: every quarter of the quadratic ramp within 0.01 of its density share, for the
     library's pipeline with and without balancing (4 runs of ~1000 dots)."""
-    out, _ = A.section_tone_ramp(SMALL, seed=0)
-    assert out["exact_shares"] == pytest.approx(A.ramp_quarter_shares(A.quadratic_ramp(256, 64)).tolist())
+    out, _ = section_tone_ramp(SMALL, seed=0)
+    assert out["exact_shares"] == pytest.approx(ramp_quarter_shares(quadratic_ramp(256, 64)).tolist())
     for mode in ("balance", "no_balance"):
         m = out["modes"][mode]
         assert m["max_abs_error"] <= 0.01, (mode, m["shares"], out["exact_shares"])
@@ -125,7 +132,7 @@ def test_tone_ramp_quarters_get_their_share_of_ink():
 
 def test_bias_with_balance_within_two_percent():
     """3.5: with balancing the mean mass/ink ratio is within 0.98-1.02 for every band."""
-    out, _ = A.section_bias(SMALL, seed=0)
+    out, _ = section_bias(SMALL, seed=0)
     for case in out["cases"].values():
         for key, row in case["rows"].items():
             r = row["balance"]["mass_ratio"]["mean"]
@@ -135,10 +142,10 @@ def test_bias_with_balance_within_two_percent():
 
 
 def test_weighted_lloyd_from_rejection_sampling_reduces_the_error():
-    rho, _ = A.sample_density(128)
-    size = A.dot_size_for(rho, 500)
-    xy = A.rejection_sample(rho, 500, np.random.default_rng(3))
-    st = A.weighted_lloyd(rho, xy, 12, size)
+    rho, _ = sample_density(128)
+    size = dot_size_for(rho, 500)
+    xy = rejection_sample(rho, 500, np.random.default_rng(3))
+    st = weighted_lloyd(rho, xy, 12, size)
     c = st.curves()
     e = np.array(c["error"])
     assert e[-1] < 0.5 * e[0]
@@ -152,16 +159,16 @@ def test_weighted_lloyd_from_rejection_sampling_reduces_the_error():
 def test_lbg_from_one_point_beats_lloyd_from_random_points():
     """Figs. 4/5a: after 10 iterations LBG from a single point has a lower error than
     weighted Lloyd from as many random points as LBG ends with."""
-    rho, _ = A.sample_density(128)
+    rho, _ = sample_density(128)
     n = 500
-    size = A.dot_size_for(rho, n)
+    size = dot_size_for(rho, n)
     h, w = rho.shape
-    st = A.RecordingStippler(rho, StippleParams(size=size, seed=1, tolerance=0.0))
+    st = RecordingStippler(rho, StippleParams(size=size, seed=1, tolerance=0.0))
     st.init_random(1)
     st.iterate(10)
     e_lbg = st.current_error()[0]
     assert abs(len(st.xy) - n) < 0.15 * n
-    lloyd = A.weighted_lloyd(rho, np.random.default_rng(2).random((len(st.xy), 2)) * (w, h), 10, size)
+    lloyd = weighted_lloyd(rho, np.random.default_rng(2).random((len(st.xy), 2)) * (w, h), 10, size)
     e_lloyd = lloyd.current_error()[0]
     assert e_lbg < 0.5 * e_lloyd, (e_lbg, e_lloyd)
 
@@ -174,13 +181,13 @@ def test_lbg_on_the_torus_is_blue_noise_and_less_regular_than_lloyd():
     rng = np.random.default_rng(5)
     lbg, lloyd, white = [], [], []
     for r in range(R):
-        ts = A.TorusStippler(n, pixels=L, supersampling=8, params=StippleParams(lower=0.9, upper=1.1,
+        ts = TorusStippler(n, pixels=L, supersampling=8, params=StippleParams(lower=0.9, upper=1.1,
                                                                                 tolerance=0.0), seed=r)
         ts.init_random(40, rng=rng)
         ts.iterate()
         ts.relax(3)
         lbg.append(ts.unit_points())
-        tl = A.TorusStippler(n, pixels=L, supersampling=8)
+        tl = TorusStippler(n, pixels=L, supersampling=8)
         tl.init_random(n, rng=rng)
         tl.relax(150)
         lloyd.append(tl.unit_points())
@@ -257,9 +264,9 @@ def test_analyze_rejects_unknown_sections(tmp_path, capsys):
 
 
 def test_results_are_reproducible_from_the_seed():
-    cfg = A.AnalysisConfig.quick_config(ramp_runs=2)
-    a = A.run_analysis(cfg, 4, sections=["tone_ramp", "periodic_check"]).results
-    b = A.run_analysis(cfg, 4, sections=["tone_ramp", "periodic_check"]).results
+    cfg = AnalysisConfig.quick_config(ramp_runs=2)
+    a = run_analysis(cfg, 4, sections=["tone_ramp", "periodic_check"]).results
+    b = run_analysis(cfg, 4, sections=["tone_ramp", "periodic_check"]).results
     for r in (a, b):
         r.pop("seconds")
-    assert json.dumps(A._jsonable(a), sort_keys=True) == json.dumps(A._jsonable(b), sort_keys=True)
+    assert json.dumps(_jsonable(a), sort_keys=True) == json.dumps(_jsonable(b), sort_keys=True)

@@ -121,7 +121,7 @@ def test_sample_ships_inside_the_package():
 
 
 def test_paper_lbg_leaves_the_callers_params():
-    from lbganim.analysis import paper_lbg
+    from lbganim.evaluation.common import paper_lbg
     from lbganim.params import StippleParams
     from lbganim.stipple import Stippler
 

@@ -34,7 +34,8 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..analysis import SECTIONS, AnalysisConfig, run_analysis, write_report
+    from ..evaluation import SECTIONS, AnalysisConfig, run_analysis
+    from ..evaluation.report import write_report
     from ..errors import LbganimError
 
     if args.seed < 0:

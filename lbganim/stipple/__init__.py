@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .density import check_density
-from .errors import LbganimError
-from .kernels import lbg as K
-from .kernels import voronoi as V
-from .params import StippleParams
+from ..density import check_density
+from ..errors import LbganimError
+from ..kernels import lbg as K
+from ..kernels import voronoi as V
+from ..params import StippleParams
+from .sizes import cell_diameters, ink
 
 
 @dataclass
@@ -75,42 +76,6 @@ class Result:
                    id=np.asarray(points["id"], np.int64), width=width, height=height,
                    history=History(), mass_ratio=np.asarray(points.get("mass_ratio", np.ones(n))),
                    next_id=int(points["next_id"]))
-
-
-def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, height: float,
-                   scale: float = 1.0, image_variance: float = 1.0) -> np.ndarray:
-    """Dot diameter of every cell from its statistics, by the size model (paper 4.1, 4.2).
-
-    ``scale`` multiplies every size (used to reach a target point count);
-    ``image_variance`` is the darkness variance of the whole image (variance model).
-    """
-    model = params.size_model
-    n = len(stats)
-    if model == "constant":
-        return np.full(n, params.size * scale)
-    lo, hi = params.size_min * scale, params.size_max * scale
-    area = np.maximum(stats[:, V.AREA], 1e-12)
-    mean = stats[:, V.MASS] / area
-    if model == "greyscale":
-        # larger dots in dark areas, by the square root of the mean darkness (authors' demo)
-        t = np.sqrt(np.clip(mean, 0.0, 1.0))
-    elif model == "variance":
-        # a cell's darkness variance relative to the whole image's, so lambda keeps the
-        # paper's range (0.05-0.8) whatever the image's contrast
-        var = np.maximum(stats[:, V.RHO2] - mean * mean, 0.0) / max(image_variance, 1e-12)
-        with np.errstate(divide="ignore"):
-            t = np.sqrt(params.variance_lambda / var)
-        t = np.clip(np.nan_to_num(t, nan=1.0, posinf=1.0), 0.0, 1.0)
-    elif model == "radial":
-        fx, fy = params.focus if params.focus is not None else (width / 2, height / 2)
-        radius = params.radius if params.radius is not None else 0.5 * math.hypot(width, height)
-        d = np.hypot(stats[:, V.CX] - fx, stats[:, V.CY] - fy)
-        t = np.clip(d / radius, 0.0, 1.0)
-    elif model == "map":
-        t = np.clip(stats[:, V.MAP], 0.0, 1.0)
-    else:  # guarded by StippleParams
-        raise LbganimError(f"unknown size model {model!r}")
-    return lo + t * (hi - lo)
 
 
 def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, counter, *,
@@ -171,11 +136,6 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         stats, decision, offset, split_rank, ids, int(next_id), float(width), float(height),
         int(seed), int(counter), out_xy, out_ids)
     return out_xy, out_ids, decision, counts
-
-
-def ink(diameter: np.ndarray) -> np.ndarray:
-    """Ink of a dot: its area pi d^2 / 4 (DESIGN.md)."""
-    return np.pi * 0.25 * diameter * diameter
 
 
 @dataclass
@@ -695,8 +655,8 @@ def stipple_image(image, params: StippleParams | None = None, *, density=None, p
     -------
     Result with xy float64 (N, 2), diameter float64 (N,), id int64 (N,), history.
     """
-    from . import density as D
-    from .params import DensityParams
+    from .. import density as D
+    from ..params import DensityParams
 
     params = (params or StippleParams()).replace(**overrides) if overrides else (params or StippleParams())
     if image is None:
