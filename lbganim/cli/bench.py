@@ -35,27 +35,27 @@ def add_parser(sub):
 def run(args) -> int:
     parts = args.only or list(PARTS)
     if "still" in parts:
-        from .. import bench
+        from ..bench import still
 
-        bench.run(quick=args.quick, threads=args.threads, first_call=args.first_call)
+        still.run(quick=args.quick, threads=args.threads, first_call=args.first_call)
     if "video" in parts:
-        from .. import bench_video
+        from ..bench import video
 
-        bench_video.run(quick=args.quick)
+        video.run(quick=args.quick)
     if "mandelbrot" in parts:
-        from .. import bench_mandelbrot
+        from ..bench import mandelbrot
 
-        bench_mandelbrot.run(quick=args.quick)
+        mandelbrot.run(quick=args.quick)
     if "plotter" in parts:
-        from .. import bench_plotter
+        from ..bench import plotter
 
-        bench_plotter.run(quick=args.quick)
+        plotter.run(quick=args.quick)
     if "surface" in parts:
-        from .. import bench_surface
+        from ..bench import surface
 
-        bench_surface.run(quick=args.quick, threads=args.threads)
+        surface.run(quick=args.quick, threads=args.threads)
     if "dask" in parts:
-        from .. import bench_dask
+        from ..bench import dask
 
-        bench_dask.run(quick=args.quick)
+        dask.run(quick=args.quick)
     return 0

@@ -108,7 +108,7 @@ def _timed_source(source, log: list):
 
 
 def _recording_animator(*args):
-    from .animate import Animator
+    from ..animate import Animator
 
     class Recording(Animator):
         def __init__(self, *a):
@@ -125,11 +125,11 @@ def _recording_animator(*args):
 
 def stipple_clip(clip: Path, out: Path, dot: float, frames: int | None = None) -> dict:
     """Render ``clip`` to ``out`` (H.264) through render_animation; per-frame timings."""
-    from .animate import AnimateParams
-    from .flow import make_flow
-    from .io.frames import open_source
-    from .params import DensityParams, RenderParams, StippleParams
-    from .pipeline import parse_outputs, render_animation
+    from ..animate import AnimateParams
+    from ..flow import make_flow
+    from ..io.frames import open_source
+    from ..params import DensityParams, RenderParams, StippleParams
+    from ..pipeline import parse_outputs, render_animation
 
     ap = AnimateParams(flow="dis-fast", frame_iterations=4)
     sp, dp, rp = StippleParams(size=dot), DensityParams(), RenderParams()
@@ -159,7 +159,7 @@ def whole_process(clip: Path, out: Path, dot: float) -> float:
 
 def warm_up() -> None:
     """Compile / load every kernel and start OpenCV and ffmpeg once, on a tiny animation."""
-    from .warmup import warmup
+    from ..warmup import warmup
 
     warmup()
     with tempfile.TemporaryDirectory(prefix="lbganim-bench-warm-") as tmp:
@@ -252,8 +252,8 @@ def run(quick: bool = False) -> None:
     t0 = time.perf_counter()
     warm_up()
     print(f"warm-up (kernels, OpenCV, ffmpeg on a tiny clip): {time.perf_counter() - t0:.1f} s")
-    from .density import darkness, to_grey
-    from .io.frames import open_source
+    from ..density import darkness, to_grey
+    from ..io.frames import open_source
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="lbganim-bench-video-") as tmp:

@@ -43,7 +43,7 @@ def make_clip(path: Path, shots=SHOTS, width=WIDTH, height=HEIGHT) -> None:
     import cv2
     import imageio_ffmpeg
 
-    from .io.frames import read_image
+    from ..io.frames import read_image
 
     here = Path(__file__).resolve().parent.parent / "samples" / "hopper.jpg"
     photo = cv2.cvtColor(read_image(str(here)), cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
@@ -116,7 +116,7 @@ def run(quick: bool = False, out=print) -> dict:
 
     from distributed import LocalCluster
 
-    from .warmup import warmup
+    from ..warmup import warmup
 
     shots = SHOTS_QUICK if quick else SHOTS
     cores = os.cpu_count() or 1

@@ -8,7 +8,7 @@ same strokes in creation order (skipped if vpype is not installed: ``pip install
 astronaut if installed, else a procedural colour picture) at 2.5 px dots, with its
 quality (tone error per ink, mean CIEDE2000 of the blurred pictures).
 
-Hook: ``from lbganim.bench_plotter import run; run(quick)``.
+Hook: ``from lbganim.bench.plotter import run; run(quick)``.
 """
 from __future__ import annotations
 
@@ -27,8 +27,8 @@ def stipple_points(n: int, seed: int = 0) -> np.ndarray:
     """About ``n`` LBG dots of a smooth photograph-like density (creation order)."""
     import cv2
 
-    from .params import StippleParams
-    from .stipple import Stippler
+    from ..params import StippleParams
+    from ..stipple import Stippler
 
     rng = np.random.default_rng(seed)
     h, w = 600, 800
@@ -52,8 +52,8 @@ def vpype_linesort(xy):
 
 
 def bench_order(sizes=(20_000, 200_000), quick=False):
-    from . import tour
-    from .plotter import pen_order
+    from .. import tour
+    from ..plotter import pen_order
 
     base = stipple_points(20_000 if not quick else 5_000)
     tour.order(base[:200])  # compile
@@ -77,8 +77,8 @@ def bench_order(sizes=(20_000, 200_000), quick=False):
 def bench_colour(size: int = 512, dot: float = 2.5):
     import cv2
 
-    from . import colour as C
-    from .params import StippleParams
+    from .. import colour as C
+    from ..params import StippleParams
 
     try:
         import skimage.data

@@ -17,12 +17,12 @@ DOTS = 20_000
 def run(quick: bool = False) -> None:
     import numba
 
-    from . import params as P
-    from .animate import Animator
-    from .mandelbrot import zoom_darkness, zoom_frames as frames
-    from .params import AnimateParams, MandelbrotParams
-    from .flow import ZoomFlow
-    from .warmup import warmup
+    from .. import params as P
+    from ..animate import Animator
+    from ..mandelbrot import zoom_darkness, zoom_frames as frames
+    from ..params import AnimateParams, MandelbrotParams
+    from ..flow import ZoomFlow
+    from ..warmup import warmup
 
     n = 6 if quick else 16
     print("\nlbganim mandelbrot benchmark (1280x720, supersample 2, zoom 1.03 per frame, "

@@ -1,4 +1,4 @@
-"""Tone of a stippled animation against stills of the same frames (``python -m lbganim.bench_tone``).
+"""Tone of a stippled animation against stills of the same frames (``python -m lbganim.bench.tone``).
 
 For a clip (a video file, or the Mandelbrot zoom) every frame is stippled by the
 :class:`~lbganim.animate.Animator` as ``lbganim video`` / ``lbganim mandelbrot`` does, and
@@ -31,8 +31,8 @@ def _still(rho, sp, cache, index):
     """The still of one frame, from ``cache`` (a folder) when it holds it."""
     from pathlib import Path
 
-    from . import stipple_image
-    from .io.points import load_points, save_points
+    from .. import stipple_image
+    from ..io.points import load_points, save_points
 
     path = None
     if cache is not None:
@@ -59,8 +59,8 @@ def measure(frames, animator, *, every=5, stills=True, out=sys.stdout, png_dir=N
     ``moved(xy, index)`` moves frame index-1's dots to frame index for analytic flows
     (survival); otherwise the estimated flow is used.
     """
-    from .animate import prepare_frames
-    from .metrics import coherence as M
+    from ..animate import prepare_frames
+    from ..metrics import coherence as M
 
     rows, prev, prev_rho = [], None, None
     acc = dict(num=0.0, den=0.0, surv=[], share=[], n=0)
@@ -116,7 +116,7 @@ def _pngs(folder, index, video, still, rho):
 
     import imageio.v3 as iio
 
-    from .render import raster
+    from ..render import raster
 
     Path(folder).mkdir(parents=True, exist_ok=True)
     w, h = int(video["width"]), int(video["height"])
@@ -139,10 +139,10 @@ def summary(rows, out=sys.stdout):
 
 
 def main(argv=None):
-    from . import params as P
-    from .animate import AnimateParams, Animator
+    from .. import params as P
+    from ..animate import AnimateParams, Animator
 
-    ap_ = argparse.ArgumentParser(prog="python -m lbganim.bench_tone", description=__doc__,
+    ap_ = argparse.ArgumentParser(prog="python -m lbganim.bench.tone", description=__doc__,
                                   formatter_class=argparse.RawDescriptionHelpFormatter)
     ap_.add_argument("clip", help="a video file, or 'mandelbrot' for the zoom of make demo")
     ap_.add_argument("--frames", type=int, default=60)
@@ -170,9 +170,9 @@ def main(argv=None):
     sp = P.StippleParams(size=a.size)
     moved = None
     if a.clip == "mandelbrot":
-        from .mandelbrot import zoom_darkness, zoom_frames as frames
-        from .params import MandelbrotParams
-        from .flow import ZoomFlow
+        from ..mandelbrot import zoom_darkness, zoom_frames as frames
+        from ..params import MandelbrotParams
+        from ..flow import ZoomFlow
 
         mp = MandelbrotParams(frames=a.frames)
         w, h = mp.size()
@@ -182,9 +182,9 @@ def main(argv=None):
         anim = Animator(sp, P.DensityParams(), ap, flow, darkness=zoom_darkness)
         rows = measure(src, anim, every=a.every, stills=not a.no_stills, png_dir=a.png, moved=moved, cache=a.cache)
     else:
-        from .io.frames import parse_resize
-        from .flow import make_flow
-        from .io.frames import open_source
+        from ..io.frames import parse_resize
+        from ..flow import make_flow
+        from ..io.frames import open_source
 
         anim = Animator(sp, P.DensityParams(), ap, make_flow(ap.flow, scale=ap.flow_scale))
         with open_source(a.clip, start=a.start, frames=a.frames, resize=parse_resize(a.resize)) as src:

@@ -25,7 +25,7 @@ _HIGHER = {"Q_min", "Q_avg", "theta_min", "theta_min_avg", "pct_valence_567"}
 
 def bumpy_sphere(path):
     """An icosphere with 40,962 vertices and smooth radial bumps, written to ``path``."""
-    from .surface import mesh as M
+    from ..surface import mesh as M
 
     m = M.icosphere(6)
     d = m.V
@@ -40,11 +40,11 @@ def run(mesh=None, *, points=4750, quick=False, threads=None):
     LBGANIM_BENCH_MESH, else a procedural stand-in) and print the Table 1 row."""
     import numba
 
-    from .params import GROUPS  # noqa: F401  (SurfaceParams registers itself)
-    from .surface import mesh as M
-    from .surface.params import SurfaceParams
-    from .surface.pipeline import make_density, remesh
-    from .surface.quality import density_correlation, format_table, table1
+    from ..params import GROUPS  # noqa: F401  (SurfaceParams registers itself)
+    from ..surface import mesh as M
+    from ..surface.params import SurfaceParams
+    from ..surface.pipeline import make_density, remesh
+    from ..surface.quality import density_correlation, format_table, table1
 
     if threads:
         numba.set_num_threads(threads)

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from .errors import LbganimError
+from ..errors import LbganimError
 
 #: (side in pixels, points) of the scaling table
 SIZES = ((256, 2_000), (512, 8_000), (1024, 30_000), (2048, 120_000))
@@ -47,8 +47,8 @@ def sample_density(width: int, height: int) -> np.ndarray:
     the aspect ratio, then resized)."""
     import cv2
 
-    from . import density as D
-    from .image import sample
+    from .. import density as D
+    from ..image import sample
 
     g = D.to_grey(D.read_image(sample()))
     h, w = g.shape
@@ -73,8 +73,8 @@ def dot_size_for(rho: np.ndarray, n: int) -> float:
 
 def converged_stippler(rho: np.ndarray, n: int, *, max_iterations: int = 50):
     """A Stippler holding a converged (or nearly so), relaxed set of about ``n`` points."""
-    from .params import StippleParams
-    from .stipple import Stippler
+    from ..params import StippleParams
+    from ..stipple import Stippler
 
     st = Stippler(rho, StippleParams(size=dot_size_for(rho, n), max_iterations=max_iterations,
                                      relax_iterations=2))
@@ -115,7 +115,7 @@ def time_iteration(st, repeats: int) -> tuple[Timing, Timing]:
     Every repeat starts from the same points; one untimed call first so the arrays are
     warm and any compile for these shapes is done.
     """
-    from .stipple import History
+    from ..stipple import History
 
     xy, ids, next_id = st.xy.copy(), st.ids.copy(), st.next_id
     history = st.history
@@ -160,8 +160,8 @@ def bench_iteration(repeats: int, out):
 
 
 def bench_converge(repeats: int, out):
-    from .params import StippleParams
-    from .stipple import Stippler
+    from ..params import StippleParams
+    from ..stipple import Stippler
 
     rho = sample_density(512, 512)
     n = 20_000
@@ -296,7 +296,7 @@ def run(*, quick: bool = False, threads: int | None = None, first_call: bool = T
     """Run the benchmarks and print their tables with ``out``; returns the figures."""
     import numba
 
-    from .warmup import warmup
+    from ..warmup import warmup
 
     if threads is not None:
         if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
@@ -325,8 +325,8 @@ def run(*, quick: bool = False, threads: int | None = None, first_call: bool = T
 
 
 def main(argv=None) -> int:
-    """``python -m lbganim.bench``: the same as ``lbganim bench``."""
-    from .cli import main as cli_main
+    """``python -m lbganim.bench.still``: the same as ``lbganim bench``."""
+    from ..cli import main as cli_main
 
     return cli_main(["bench", *(sys.argv[1:] if argv is None else argv)])
 
