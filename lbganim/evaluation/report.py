@@ -123,6 +123,193 @@ def _findings(R: dict) -> list[str]:
     return out
 
 
+def _md_tone_ramp(R: dict, add) -> None:
+    """The tone ramp section."""
+    T = R["tone_ramp"]
+    add("## 1. Tone ramp (Fig. 6)\n")
+    add(f"Quadratic ramp rho(x) = max((x/W)^2, {T['epsilon']}) on {T['width']} x {T['height']} px, "
+        f"constant dot diameter {T['dot_size']:.3f} px (total mass / {T['target_points']} dots), "
+        f"one random initial point, default schedule; share of all dots' ink whose centre lies in each "
+        f"quarter, averaged over {T['runs']} runs. Goal: every quarter within {T['goal']}.\n")
+    add("| | Q1 | Q2 | Q3 | Q4 | max abs error | goal met | dots (mean) | iterations |")
+    add("|---|---|---|---|---|---|---|---|---|")
+    add("| exact (density) | " + " | ".join(_f(v) for v in T["exact_shares"]) + " | | | | |")
+    labels = {"balance": "run(), balance", "no_balance": "run(), no balance",
+              "paper": "paper's algorithm"}
+    for mode, m in T["modes"].items():
+        label = labels.get(mode, mode)
+        add(f"| {label} | " + " | ".join(_f(v) for v in m["shares"]) +
+            f" | {_f(m['max_abs_error'])} | {'yes' if m['meets_goal'] else 'NO'} | "
+            f"{m['points']['mean']:.1f} | {m['iterations']['mean']:.1f} |")
+        add(f"| abs error ({label}) | " + " | ".join(_f(v) for v in m["abs_error"]) + " | | | | |")
+        add("| std over runs | " + " | ".join(_f(v) for v in m["share_std"]) + " | | | | |")
+    add("")
+    for mode, m in T["modes"].items():
+        add(f"- *{labels.get(mode, mode)}*: {m['pipeline']}; mean mass/ink {m['mass_ratio']['mean']:.4f}, "
+            f"per quarter " + ", ".join(f"{v:.3f}" for v in m["quarter_mass_ratio"]))
+    add("\nThe per-quarter mean of cell mass / dot ink shows where the tone error comes from: a ratio "
+        "below 1 means too many dots for the ink there, above 1 too few. Balancing fixes the total count "
+        "(the overall mean), not how the dots are spread over the tones.\n")
+
+
+def _md_bias(R: dict, add) -> None:
+    """The bias of the hysteresis section."""
+    B = R["bias"]
+    add("## 2. Bias of the hysteresis (3.5)\n")
+    add(f"Mean over all cells of cell mass / dot ink (`Result.mass_ratio`), averaged over {B['runs']} "
+        f"runs from one random point; symmetric band T_l = 1 - a/2, T_u = 1 + a/2 held fixed, at most "
+        f"{B['max_iterations']} LBG iterations. *paper's algorithm*: {PIPELINES['paper']} (paper "
+        f"reports {B['paper'][0]}-{B['paper'][1]}). *run(), no balance*: {PIPELINES['no_balance']}. "
+        f"*run(), balance*: {PIPELINES['balance']}; goal {B['goal'][0]}-{B['goal'][1]}. *widening* is "
+        f"the default schedule. With a constant dot size the mean ratio is total mass / (N ink), so a "
+        f"ratio above 1 means too few dots (tone under-represented).\n")
+    for cname, C in B["cases"].items():
+        what = ("the quadratic ramp" if cname == "ramp" else B["image"])
+        add(f"**{cname}**: {what}, {C['shape'][1]} x {C['shape'][0]} px, dot {C['size']:.3f} px, "
+            f"about {C['target_points']} dots.\n")
+        add("| a (band) | paper's algorithm | run(), no balance | run(), balance | dots (paper) | "
+            "LBG iterations (paper) | converged (paper) |")
+        add("|---|---|---|---|---|---|---|")
+        for key, row in C["rows"].items():
+            band = row["band"]
+            label = (f"{key} [{band[0]:.2f}, {band[1]:.2f}]" if key != "widening" else
+                     f"widening [{band[0]:.2f}, {band[1]:.2f}] -> [{band[2]:.2f}, {band[3]:.2f}] "
+                     f"over {band[4]}")
+            pa, nb, bb = row["paper"], row["no_balance"], row["balance"]
+            add(f"| {label} | {pa['mass_ratio']['mean']:.4f} ± {pa['mass_ratio']['std']:.4f} | "
+                f"{nb['mass_ratio']['mean']:.4f} ± {nb['mass_ratio']['std']:.4f} | "
+                f"{bb['mass_ratio']['mean']:.4f} ± {bb['mass_ratio']['std']:.4f} | "
+                f"{pa['points']['mean']:.1f} | {pa['iterations']['mean']:.1f} | "
+                f"{100 * pa['converged']:.0f} % |")
+        add("")
+
+
+def _md_convergence(R: dict, add) -> None:
+    """The convergence section."""
+    C = R["convergence"]
+    add("## 3. Convergence (Figs. 4, 5a)\n")
+    add(f"{C['image']} at {C['shape'][1]} x {C['shape'][0]} px, dot {C['dot_size']:.3f} px "
+        f"(ink {C['ink']:.3f} px^2) for about {C['target_points']} dots, {C['iterations']} iterations. "
+        f"*lbg_one_point*, *lbg_random*: the paper's algorithm with the default widening schedule "
+        f"{C['schedule'][:2]} -> {C['schedule'][2:4]} until nothing splits or is removed; "
+        f"*library_one_point*: `Stippler.run()` (LBG to the library's tolerance, refine iterations, "
+        f"balancing, relaxation). After that all continue with relaxation-only iterations. Random starts have "
+        f"{C['target_points']} uniform points (the same set for LBG and Lloyd). Error = "
+        f"mean(((m - ink)/ink)^2) (relative; `history.error`); the paper's absolute error "
+        f"mean((m - ink)^2) is ink^2 = {C['ink'] ** 2:.2f} times it here (both in results.json).\n")
+    add("| run | dots start -> end | LBG its (conv.) | err@0 | err@5 | err@10 | err@15 | err@end | "
+        "abs err@end (px^4) | its to Lloyd's best |")
+    add("|---|---|---|---|---|---|---|---|---|---|")
+    for key, r in C["runs"].items():
+        e = r["error_at"]
+        lbg_its = (f"{r['lbg_iterations']} ({'yes' if r['converged'] else 'no'})"
+                   if "lbg_iterations" in r else "–")
+        add(f"| {key} | {r['initial_points']} -> {r['final_points']} | {lbg_its} | {_g(e.get('0'))} | "
+            f"{_g(e.get('5'))} | {_g(e.get('10'))} | {_g(e.get('15'))} | {_g(r['final_error'])} | "
+            f"{_g(r['final_abs_error'])} | {r['iterations_to_lloyd50_error']} |")
+    add("\n*its to Lloyd's best*: first iteration whose error is at or below the lowest error weighted "
+        "Lloyd from the random start reaches in all iterations.\n")
+
+
+def _md_hysteresis(R: dict, add) -> None:
+    """The hysteresis width section."""
+    H = R["hysteresis"]
+    add("## 4. Hysteresis width (Fig. 5b)\n")
+    add(f"{H['image']} at {H['shape'][1]} x {H['shape'][0]} px, dot {H['dot_size']:.3f} px "
+        f"(about {H['target_points']} dots), from one random point, at most {H['max_iterations']} "
+        f"iterations; a = T_u - T_l.\n")
+    add("| a | iterations (paper's rule) | converged | its at library tolerance | final dots | "
+        "dots over the last iterations | mass/ink |")
+    add("|---|---|---|---|---|---|---|")
+    for key, r in H["rows"].items():
+        add(f"| {key} | {r['iterations']} | {'yes' if r['converged'] else 'no'} | "
+            f"{r['iterations_library_tolerance'] or '–'} | {r['final_points']} | "
+            f"{r['tail_range'][0]}-{r['tail_range'][1]} | {r['final_mass_ratio']:.4f} |")
+    add("")
+
+
+def _md_fig9(R: dict, add) -> None:
+    """The weighted Lloyd baseline section."""
+    F = R["fig9"]
+    add("## 5. Weighted Lloyd baseline (Fig. 9)\n")
+    add(f"{F['image']} at {F['shape'][1]} x {F['shape'][0]} px, dot {F['dot_size']:.3f} px, about "
+        f"{F['target_points']} dots. nn / spacing: nearest-neighbour distance over the local expected "
+        f"spacing sqrt(ink / rho).\n")
+    add("| set | dots | rel. error | abs error (px^4) | time (s) | nn/spacing min | 5 % | mean |")
+    add("|---|---|---|---|---|---|---|---|")
+    for key, r in F["sets"].items():
+        nn = r["nn_ratio"]
+        add(f"| {key} | {r['points']} | {_g(r['error'])} | {_g(r['abs_error'])} | {r['seconds']:.3f} | "
+            f"{nn['min']:.3f} | {nn['p5']:.3f} | {nn['mean']:.3f} |")
+    add("")
+
+
+def _md_periodic_check(R: dict, add) -> None:
+    """The periodic iteration checks section."""
+    P = R["periodic_check"]
+    add("## 6. The periodic iteration\n")
+    add("Fig. 7's measures assume a torus, but the kernels clip cells to a rectangle. `TorusStippler` "
+        "runs the same `cell_stats` on a padded square: the constant density tiled to "
+        "[0, L + 2m)^2, the originals shifted by (m, m) plus the wrapped copies (ghosts) of every point "
+        "that falls in the padding, m a few dot spacings; only the originals' cells feed the "
+        "unchanged LBG decision / split kernels, and positions are wrapped modulo L. Each pass checks "
+        "that the originals' masses sum to one period's mass (else the margin doubles, up to a full "
+        "3 x 3 tiling, which is always exact).\n")
+    add(f"- one period's mass {P['period_mass']:.1f}; sums over 6 passes of an LBG run: max relative "
+        f"deviation {P['max_relative_mass_error']:.2e}")
+    add(f"- shifting the start by {P['shift']} px (mod L): ids identical: {P['translation_same_ids']}, "
+        f"largest deviation of the shifted result after 5 iterations: "
+        f"{_g(P['translation_max_deviation_px'])} px")
+    if "point_quality" in R:
+        Q = R["point_quality"]
+        add(f"- over all Fig. 7 runs: max relative mass error {Q['max_mass_error']:.2e}, margin "
+            f"widenings {Q['margin_retries']}")
+    add("")
+
+
+def _md_point_quality(R: dict, add) -> None:
+    """The point-set quality section."""
+    Q = R["point_quality"]
+    add("## 7. Point-set quality on the torus (Fig. 7)\n")
+    s = Q["lbg_schedule"]
+    add(f"Constant density on the periodic {Q['pixels']} x {Q['pixels']} px square "
+        f"({Q['supersampling']} scanlines per pixel row), {Q['points']} dots, {Q['realisations']} "
+        f"realisations. LBG: {Q['lbg_initial_points']} random initial points, band [{s[0]}, {s[1]}] "
+        f"(a = {s[1] - s[0]:.2f}) widening to [{s[2]}, {s[3]}] over {s[4]} iterations; *lbg*: the "
+        f"library's pipeline (the steps of `Stippler.run`: converged to its tolerance, refine "
+        f"iterations, balancing, 3 relaxation iterations), "
+        f"*lbg_paper*: until nothing changes, then 3 relaxation iterations. Lloyd: from white noise "
+        f"until the RMS move is below "
+        f"{Q['lloyd_tolerance']} spacings or {Q['lloyd_max_iterations']} iterations. Frequencies in "
+        f"units of sqrt(N); periodogram up to kmax = {Q['kmax']}; nu_eff and Omega (up to nu = 2.5) per "
+        f"realisation (mean ± std) and from the mean spectrum; anisotropy of the mean periodogram "
+        f"(white-noise level {Q['white_noise_anisotropy_db']:.1f} dB).\n")
+    add("| method | dots | delta_min | delta_avg | nu_eff | Omega | nu_eff (mean spec.) | Omega (mean spec.) "
+        "| peak power @ nu | anisotropy dB (mean; nu<=1) | iterations |")
+    add("|---|---|---|---|---|---|---|---|---|---|---|")
+    for key, m in Q["methods"].items():
+        S = m["summary"]
+        ms = m["mean_spectrum"]
+        its = [r.get("iterations") for r in m["runs"] if r.get("iterations") is not None]
+        add(f"| {key} | {S['N']['mean']:.0f} | {S['delta_min']['mean']:.3f} ± {S['delta_min']['std']:.3f} | "
+            f"{S['delta_avg']['mean']:.3f} ± {S['delta_avg']['std']:.3f} | "
+            f"{S['nu_eff']['mean']:.3f} | {S['omega']['mean']:.3f} | {ms['nu_eff']:.3f} | "
+            f"{ms['omega']:.3f} | {ms['peak_power']:.2f} @ {ms['peak_nu']:.2f} | "
+            f"{ms['anisotropy_db_mean']:.2f}; {ms['anisotropy_db_low']:.2f} | "
+            f"{(sum(its) / len(its)) if its else float('nan'):.1f} |")
+    add("")
+
+
+#: the report's sections in order, each written from its results when they are there
+_SECTIONS_MD = (("tone_ramp", _md_tone_ramp),
+                ("bias", _md_bias),
+                ("convergence", _md_convergence),
+                ("hysteresis", _md_hysteresis),
+                ("fig9", _md_fig9),
+                ("periodic_check", _md_periodic_check),
+                ("point_quality", _md_point_quality))
+
+
 def report_markdown(results: dict, *, command: str, plots: list[str] | None,
                     plots_note: str = "") -> str:
     """The Markdown summary of every number in ``results``."""
@@ -148,168 +335,9 @@ def report_markdown(results: dict, *, command: str, plots: list[str] | None,
             add(f"- {f}")
         add("")
 
-    if "tone_ramp" in R:
-        T = R["tone_ramp"]
-        add("## 1. Tone ramp (Fig. 6)\n")
-        add(f"Quadratic ramp rho(x) = max((x/W)^2, {T['epsilon']}) on {T['width']} x {T['height']} px, "
-            f"constant dot diameter {T['dot_size']:.3f} px (total mass / {T['target_points']} dots), "
-            f"one random initial point, default schedule; share of all dots' ink whose centre lies in each "
-            f"quarter, averaged over {T['runs']} runs. Goal: every quarter within {T['goal']}.\n")
-        add("| | Q1 | Q2 | Q3 | Q4 | max abs error | goal met | dots (mean) | iterations |")
-        add("|---|---|---|---|---|---|---|---|---|")
-        add("| exact (density) | " + " | ".join(_f(v) for v in T["exact_shares"]) + " | | | | |")
-        labels = {"balance": "run(), balance", "no_balance": "run(), no balance",
-                  "paper": "paper's algorithm"}
-        for mode, m in T["modes"].items():
-            label = labels.get(mode, mode)
-            add(f"| {label} | " + " | ".join(_f(v) for v in m["shares"]) +
-                f" | {_f(m['max_abs_error'])} | {'yes' if m['meets_goal'] else 'NO'} | "
-                f"{m['points']['mean']:.1f} | {m['iterations']['mean']:.1f} |")
-            add(f"| abs error ({label}) | " + " | ".join(_f(v) for v in m["abs_error"]) + " | | | | |")
-            add("| std over runs | " + " | ".join(_f(v) for v in m["share_std"]) + " | | | | |")
-        add("")
-        for mode, m in T["modes"].items():
-            add(f"- *{labels.get(mode, mode)}*: {m['pipeline']}; mean mass/ink {m['mass_ratio']['mean']:.4f}, "
-                f"per quarter " + ", ".join(f"{v:.3f}" for v in m["quarter_mass_ratio"]))
-        add("\nThe per-quarter mean of cell mass / dot ink shows where the tone error comes from: a ratio "
-            "below 1 means too many dots for the ink there, above 1 too few. Balancing fixes the total count "
-            "(the overall mean), not how the dots are spread over the tones.\n")
-
-    if "bias" in R:
-        B = R["bias"]
-        add("## 2. Bias of the hysteresis (3.5)\n")
-        add(f"Mean over all cells of cell mass / dot ink (`Result.mass_ratio`), averaged over {B['runs']} "
-            f"runs from one random point; symmetric band T_l = 1 - a/2, T_u = 1 + a/2 held fixed, at most "
-            f"{B['max_iterations']} LBG iterations. *paper's algorithm*: {PIPELINES['paper']} (paper "
-            f"reports {B['paper'][0]}-{B['paper'][1]}). *run(), no balance*: {PIPELINES['no_balance']}. "
-            f"*run(), balance*: {PIPELINES['balance']}; goal {B['goal'][0]}-{B['goal'][1]}. *widening* is "
-            f"the default schedule. With a constant dot size the mean ratio is total mass / (N ink), so a "
-            f"ratio above 1 means too few dots (tone under-represented).\n")
-        for cname, C in B["cases"].items():
-            what = ("the quadratic ramp" if cname == "ramp" else B["image"])
-            add(f"**{cname}**: {what}, {C['shape'][1]} x {C['shape'][0]} px, dot {C['size']:.3f} px, "
-                f"about {C['target_points']} dots.\n")
-            add("| a (band) | paper's algorithm | run(), no balance | run(), balance | dots (paper) | "
-                "LBG iterations (paper) | converged (paper) |")
-            add("|---|---|---|---|---|---|---|")
-            for key, row in C["rows"].items():
-                band = row["band"]
-                label = (f"{key} [{band[0]:.2f}, {band[1]:.2f}]" if key != "widening" else
-                         f"widening [{band[0]:.2f}, {band[1]:.2f}] -> [{band[2]:.2f}, {band[3]:.2f}] "
-                         f"over {band[4]}")
-                pa, nb, bb = row["paper"], row["no_balance"], row["balance"]
-                add(f"| {label} | {pa['mass_ratio']['mean']:.4f} ± {pa['mass_ratio']['std']:.4f} | "
-                    f"{nb['mass_ratio']['mean']:.4f} ± {nb['mass_ratio']['std']:.4f} | "
-                    f"{bb['mass_ratio']['mean']:.4f} ± {bb['mass_ratio']['std']:.4f} | "
-                    f"{pa['points']['mean']:.1f} | {pa['iterations']['mean']:.1f} | "
-                    f"{100 * pa['converged']:.0f} % |")
-            add("")
-
-    if "convergence" in R:
-        C = R["convergence"]
-        add("## 3. Convergence (Figs. 4, 5a)\n")
-        add(f"{C['image']} at {C['shape'][1]} x {C['shape'][0]} px, dot {C['dot_size']:.3f} px "
-            f"(ink {C['ink']:.3f} px^2) for about {C['target_points']} dots, {C['iterations']} iterations. "
-            f"*lbg_one_point*, *lbg_random*: the paper's algorithm with the default widening schedule "
-            f"{C['schedule'][:2]} -> {C['schedule'][2:4]} until nothing splits or is removed; "
-            f"*library_one_point*: `Stippler.run()` (LBG to the library's tolerance, refine iterations, "
-            f"balancing, relaxation). After that all continue with relaxation-only iterations. Random starts have "
-            f"{C['target_points']} uniform points (the same set for LBG and Lloyd). Error = "
-            f"mean(((m - ink)/ink)^2) (relative; `history.error`); the paper's absolute error "
-            f"mean((m - ink)^2) is ink^2 = {C['ink'] ** 2:.2f} times it here (both in results.json).\n")
-        add("| run | dots start -> end | LBG its (conv.) | err@0 | err@5 | err@10 | err@15 | err@end | "
-            "abs err@end (px^4) | its to Lloyd's best |")
-        add("|---|---|---|---|---|---|---|---|---|---|")
-        for key, r in C["runs"].items():
-            e = r["error_at"]
-            lbg_its = (f"{r['lbg_iterations']} ({'yes' if r['converged'] else 'no'})"
-                       if "lbg_iterations" in r else "–")
-            add(f"| {key} | {r['initial_points']} -> {r['final_points']} | {lbg_its} | {_g(e.get('0'))} | "
-                f"{_g(e.get('5'))} | {_g(e.get('10'))} | {_g(e.get('15'))} | {_g(r['final_error'])} | "
-                f"{_g(r['final_abs_error'])} | {r['iterations_to_lloyd50_error']} |")
-        add("\n*its to Lloyd's best*: first iteration whose error is at or below the lowest error weighted "
-            "Lloyd from the random start reaches in all iterations.\n")
-
-    if "hysteresis" in R:
-        H = R["hysteresis"]
-        add("## 4. Hysteresis width (Fig. 5b)\n")
-        add(f"{H['image']} at {H['shape'][1]} x {H['shape'][0]} px, dot {H['dot_size']:.3f} px "
-            f"(about {H['target_points']} dots), from one random point, at most {H['max_iterations']} "
-            f"iterations; a = T_u - T_l.\n")
-        add("| a | iterations (paper's rule) | converged | its at library tolerance | final dots | "
-            "dots over the last iterations | mass/ink |")
-        add("|---|---|---|---|---|---|---|")
-        for key, r in H["rows"].items():
-            add(f"| {key} | {r['iterations']} | {'yes' if r['converged'] else 'no'} | "
-                f"{r['iterations_library_tolerance'] or '–'} | {r['final_points']} | "
-                f"{r['tail_range'][0]}-{r['tail_range'][1]} | {r['final_mass_ratio']:.4f} |")
-        add("")
-
-    if "fig9" in R:
-        F = R["fig9"]
-        add("## 5. Weighted Lloyd baseline (Fig. 9)\n")
-        add(f"{F['image']} at {F['shape'][1]} x {F['shape'][0]} px, dot {F['dot_size']:.3f} px, about "
-            f"{F['target_points']} dots. nn / spacing: nearest-neighbour distance over the local expected "
-            f"spacing sqrt(ink / rho).\n")
-        add("| set | dots | rel. error | abs error (px^4) | time (s) | nn/spacing min | 5 % | mean |")
-        add("|---|---|---|---|---|---|---|---|")
-        for key, r in F["sets"].items():
-            nn = r["nn_ratio"]
-            add(f"| {key} | {r['points']} | {_g(r['error'])} | {_g(r['abs_error'])} | {r['seconds']:.3f} | "
-                f"{nn['min']:.3f} | {nn['p5']:.3f} | {nn['mean']:.3f} |")
-        add("")
-
-    if "periodic_check" in R:
-        P = R["periodic_check"]
-        add("## 6. The periodic iteration\n")
-        add("Fig. 7's measures assume a torus, but the kernels clip cells to a rectangle. `TorusStippler` "
-            "runs the same `cell_stats` on a padded square: the constant density tiled to "
-            "[0, L + 2m)^2, the originals shifted by (m, m) plus the wrapped copies (ghosts) of every point "
-            "that falls in the padding, m a few dot spacings; only the originals' cells feed the "
-            "unchanged LBG decision / split kernels, and positions are wrapped modulo L. Each pass checks "
-            "that the originals' masses sum to one period's mass (else the margin doubles, up to a full "
-            "3 x 3 tiling, which is always exact).\n")
-        add(f"- one period's mass {P['period_mass']:.1f}; sums over 6 passes of an LBG run: max relative "
-            f"deviation {P['max_relative_mass_error']:.2e}")
-        add(f"- shifting the start by {P['shift']} px (mod L): ids identical: {P['translation_same_ids']}, "
-            f"largest deviation of the shifted result after 5 iterations: "
-            f"{_g(P['translation_max_deviation_px'])} px")
-        if "point_quality" in R:
-            Q = R["point_quality"]
-            add(f"- over all Fig. 7 runs: max relative mass error {Q['max_mass_error']:.2e}, margin "
-                f"widenings {Q['margin_retries']}")
-        add("")
-
-    if "point_quality" in R:
-        Q = R["point_quality"]
-        add("## 7. Point-set quality on the torus (Fig. 7)\n")
-        s = Q["lbg_schedule"]
-        add(f"Constant density on the periodic {Q['pixels']} x {Q['pixels']} px square "
-            f"({Q['supersampling']} scanlines per pixel row), {Q['points']} dots, {Q['realisations']} "
-            f"realisations. LBG: {Q['lbg_initial_points']} random initial points, band [{s[0]}, {s[1]}] "
-            f"(a = {s[1] - s[0]:.2f}) widening to [{s[2]}, {s[3]}] over {s[4]} iterations; *lbg*: the "
-            f"library's pipeline (the steps of `Stippler.run`: converged to its tolerance, refine "
-            f"iterations, balancing, 3 relaxation iterations), "
-            f"*lbg_paper*: until nothing changes, then 3 relaxation iterations. Lloyd: from white noise "
-            f"until the RMS move is below "
-            f"{Q['lloyd_tolerance']} spacings or {Q['lloyd_max_iterations']} iterations. Frequencies in "
-            f"units of sqrt(N); periodogram up to kmax = {Q['kmax']}; nu_eff and Omega (up to nu = 2.5) per "
-            f"realisation (mean ± std) and from the mean spectrum; anisotropy of the mean periodogram "
-            f"(white-noise level {Q['white_noise_anisotropy_db']:.1f} dB).\n")
-        add("| method | dots | delta_min | delta_avg | nu_eff | Omega | nu_eff (mean spec.) | Omega (mean spec.) "
-            "| peak power @ nu | anisotropy dB (mean; nu<=1) | iterations |")
-        add("|---|---|---|---|---|---|---|---|---|---|---|")
-        for key, m in Q["methods"].items():
-            S = m["summary"]
-            ms = m["mean_spectrum"]
-            its = [r.get("iterations") for r in m["runs"] if r.get("iterations") is not None]
-            add(f"| {key} | {S['N']['mean']:.0f} | {S['delta_min']['mean']:.3f} ± {S['delta_min']['std']:.3f} | "
-                f"{S['delta_avg']['mean']:.3f} ± {S['delta_avg']['std']:.3f} | "
-                f"{S['nu_eff']['mean']:.3f} | {S['omega']['mean']:.3f} | {ms['nu_eff']:.3f} | "
-                f"{ms['omega']:.3f} | {ms['peak_power']:.2f} @ {ms['peak_nu']:.2f} | "
-                f"{ms['anisotropy_db_mean']:.2f}; {ms['anisotropy_db_low']:.2f} | "
-                f"{(sum(its) / len(its)) if its else float('nan'):.1f} |")
-        add("")
+    for key, write in _SECTIONS_MD:
+        if key in R:
+            write(R, add)
 
     add("## Timing\n")
     add("| section | seconds |")
