@@ -21,6 +21,23 @@ from .voronoi import build_buckets as build_grid  # noqa: F401 - the one countin
 EPS = 1e-9
 
 
+@jit
+def ring_cells(cx, cy, r, gw, gh, out):
+    """The grid cells at Chebyshev distance ``r`` from cell (cx, cy) that lie in the
+    gw x gh grid, written to ``out`` (at least 8 r + 1 long); returns their count."""
+    n = 0
+    for yy in range(max(cy - r, 0), min(cy + r, gh - 1) + 1):
+        edge = yy == cy - r or yy == cy + r
+        step = 1 if edge or r == 0 else 2 * r
+        xx = cx - r
+        while xx <= cx + r:
+            if 0 <= xx < gw:
+                out[n] = yy * gw + xx
+                n += 1
+            xx += step
+    return n
+
+
 @pjit
 def neighbours(xy, cell, gw, gh, start, order, out):
     """The k nearest other points of every point (k = out.shape[1]), nearest first.
@@ -38,34 +55,25 @@ def neighbours(xy, cell, gw, gh, start, order, out):
         cx = min(max(int(x / cell), 0), gw - 1)
         cy = min(max(int(y / cell), 0), gh - 1)
         rmax = max(gw, gh)
+        ring = np.empty(8 * rmax + 1, np.int64)
         for r in range(rmax + 1):
-            for yy in range(cy - r, cy + r + 1):
-                if yy < 0 or yy >= gh:
-                    continue
-                ring_row = yy == cy - r or yy == cy + r
-                step = 1 if ring_row else 2 * r
-                xx = cx - r
-                while xx <= cx + r:
-                    if 0 <= xx < gw:
-                        c = yy * gw + xx
-                        for s in range(start[c], start[c + 1]):
-                            j = order[s]
-                            if j == i:
-                                continue
-                            dx = xy[j, 0] - x
-                            dy = xy[j, 1] - y
-                            d = dx * dx + dy * dy
-                            if d < best_d[k - 1] or (d == best_d[k - 1] and j < best_j[k - 1]):
-                                m = k - 1
-                                while m > 0 and (best_d[m - 1] > d or (best_d[m - 1] == d and best_j[m - 1] > j)):
-                                    best_d[m] = best_d[m - 1]
-                                    best_j[m] = best_j[m - 1]
-                                    m -= 1
-                                best_d[m] = d
-                                best_j[m] = j
-                    if step == 0:
-                        break
-                    xx += step
+            for t in range(ring_cells(cx, cy, r, gw, gh, ring)):
+                c = ring[t]
+                for s in range(start[c], start[c + 1]):
+                    j = order[s]
+                    if j == i:
+                        continue
+                    dx = xy[j, 0] - x
+                    dy = xy[j, 1] - y
+                    d = dx * dx + dy * dy
+                    if d < best_d[k - 1] or (d == best_d[k - 1] and j < best_j[k - 1]):
+                        m = k - 1
+                        while m > 0 and (best_d[m - 1] > d or (best_d[m - 1] == d and best_j[m - 1] > j)):
+                            best_d[m] = best_d[m - 1]
+                            best_j[m] = best_j[m - 1]
+                            m -= 1
+                        best_d[m] = d
+                        best_j[m] = j
             reach = r * cell
             if best_j[k - 1] >= 0 and best_d[k - 1] <= reach * reach:
                 break
@@ -92,6 +100,7 @@ def nearest_neighbour_path(xy, first, cell, gw, gh, start, order, out):
             cell_of[order[s]] = c
     cur = first
     rmax = max(gw, gh)
+    ring = np.empty(8 * rmax + 1, np.int64)
     for step_i in range(n):
         out[step_i] = cur
         # remove cur from its cell
@@ -113,26 +122,16 @@ def nearest_neighbour_path(xy, first, cell, gw, gh, start, order, out):
         best = -1
         best_d = np.inf
         for r in range(rmax + 1):
-            for yy in range(cy - r, cy + r + 1):
-                if yy < 0 or yy >= gh:
-                    continue
-                ring_row = yy == cy - r or yy == cy + r
-                stp = 1 if ring_row else 2 * r
-                xx = cx - r
-                while xx <= cx + r:
-                    if 0 <= xx < gw:
-                        cc = yy * gw + xx
-                        for q in range(start[cc], start[cc] + cnt[cc]):
-                            j = live[q]
-                            dx = xy[j, 0] - x
-                            dy = xy[j, 1] - y
-                            d = dx * dx + dy * dy
-                            if d < best_d or (d == best_d and j < best):
-                                best_d = d
-                                best = j
-                    if stp == 0:
-                        break
-                    xx += stp
+            for t in range(ring_cells(cx, cy, r, gw, gh, ring)):
+                cc = ring[t]
+                for q in range(start[cc], start[cc] + cnt[cc]):
+                    j = live[q]
+                    dx = xy[j, 0] - x
+                    dy = xy[j, 1] - y
+                    d = dx * dx + dy * dy
+                    if d < best_d or (d == best_d and j < best):
+                        best_d = d
+                        best = j
             reach = r * cell
             if best >= 0 and best_d <= reach * reach:
                 break
