@@ -26,7 +26,8 @@ import pytest
 from lbganim.animate import AnimateParams, Animator, FrameResult, compensated_difference
 from lbganim.density import darkness
 from lbganim.errors import LbganimError
-from lbganim.flow import FlowProvider, ZoomFlow, inside, make_flow
+from lbganim.flow import FlowProvider, inside, make_flow
+from lbganim.flow.analytic import ZoomFlow
 from lbganim.metrics import coherence as M
 from lbganim.params import DensityParams, StippleParams
 from lbganim.stipple import Stippler

@@ -4,19 +4,9 @@ import pytest
 
 from naive import bilinear_sample
 from lbganim.errors import LbganimError
-from lbganim.flow import (
-    FLOW_METHODS,
-    AnalyticFlow,
-    DISFlow,
-    FlowProvider,
-    TranslateFlow,
-    ZoomFlow,
-    advect,
-    inside,
-    make_flow,
-    sample_flow,
-    upsample_flow,
-)
+from lbganim.flow import FLOW_METHODS, FlowProvider, advect, inside, make_flow, sample_flow
+from lbganim.flow.analytic import AnalyticFlow, TranslateFlow, ZoomFlow
+from lbganim.flow.opencv import DISFlow, upsample_flow
 
 W, H = 256, 192
 MARGIN = 24  # interior: away from borders, where content enters/leaves the frame

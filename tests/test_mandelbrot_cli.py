@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from lbganim.cli import main
-from lbganim.flow import ZoomFlow
+from lbganim.flow.analytic import ZoomFlow
 from lbganim.io.points import load_points
 from lbganim.metrics import coherence as M
 

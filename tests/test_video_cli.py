@@ -393,7 +393,7 @@ def test_metrics_of_the_coherent_render(render, clip, tmp_path, capsys):
 def zoom_render(points_dir, s, n=6, fresh=False):
     """Points files of an analytic zoom (ZoomFlow, densities handed in) via render_animation."""
     from lbganim.animate import AnimateParams, Animator
-    from lbganim.flow import ZoomFlow
+    from lbganim.flow.analytic import ZoomFlow
     from lbganim.params import DensityParams, StippleParams
     from lbganim.pipeline import render_animation
 

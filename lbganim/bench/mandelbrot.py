@@ -21,7 +21,7 @@ def run(quick: bool = False) -> None:
     from ..animate import Animator
     from ..mandelbrot import zoom_darkness, zoom_frames as frames
     from ..params import AnimateParams, MandelbrotParams
-    from ..flow import ZoomFlow
+    from ..flow.analytic import ZoomFlow
     from ..warmup import warmup
 
     n = 6 if quick else 16

@@ -172,7 +172,7 @@ def main(argv=None):
     if a.clip == "mandelbrot":
         from ..mandelbrot import zoom_darkness, zoom_frames as frames
         from ..params import MandelbrotParams
-        from ..flow import ZoomFlow
+        from ..flow.analytic import ZoomFlow
 
         mp = MandelbrotParams(frames=a.frames)
         w, h = mp.size()

@@ -40,7 +40,7 @@ def add_parser(sub):
 
 def run(args) -> int:
     from ..animate import Animator
-    from ..flow import ZoomFlow
+    from ..flow.analytic import ZoomFlow
     from ..pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 

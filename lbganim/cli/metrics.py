@@ -59,7 +59,8 @@ def _fmt(v):
 
 def measure(args):
     from ..density import darkness_table, frame_density
-    from ..flow import ZoomFlow, make_flow
+    from ..flow import make_flow
+    from ..flow.analytic import ZoomFlow
     from ..io.points import load_points
     from ..metrics import coherence as M
 
