@@ -84,7 +84,8 @@ def test_bad_resolution_is_refused(capsys):
 
 
 def test_mapping_options_reach_the_density():
-    from lbganim.cli.mandelbrot import MandelbrotParams, frames
+    from lbganim.mandelbrot.source import zoom_frames as frames
+    from lbganim.params import MandelbrotParams
 
     base = dict(resolution="64x36", frames=1, start_width=4.5)
     _, dark = next(frames(MandelbrotParams(**base)))
@@ -107,7 +108,8 @@ def test_a_new_render_replaces_older_points_files(tmp_path):
 def test_density_out_writes_each_frames_density(tmp_path):
     import imageio.v3 as iio
 
-    from lbganim.cli.mandelbrot import MandelbrotParams, frames
+    from lbganim.mandelbrot.source import zoom_frames as frames
+    from lbganim.params import MandelbrotParams
 
     args = ["--resolution", "96x54", "--frames", "3", "--zoom", "1.05", "--size", "2.0",
             "--start-width", "0.05"]

@@ -18,10 +18,8 @@ def run(quick: bool = False) -> None:
     import numba
 
     from .. import params as P
-    from ..animate import Animator
-    from ..mandelbrot import zoom_darkness, zoom_frames as frames
+    from ..mandelbrot.source import zoom_animator, zoom_darkness, zoom_frames as frames
     from ..params import AnimateParams, MandelbrotParams
-    from ..flow.analytic import ZoomFlow
     from ..warmup import warmup
 
     n = 6 if quick else 16
@@ -37,8 +35,7 @@ def run(quick: bool = False) -> None:
     grey = zoom_darkness(rho)[1]
     t_fractal0 = time.perf_counter() - t0
     dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * DOTS))
-    anim = Animator(P.StippleParams(size=dot), P.DensityParams(), AnimateParams(),
-                    ZoomFlow((w / 2, h / 2), mp.zoom, w, h))
+    anim = zoom_animator(mp, P.StippleParams(size=dot), AnimateParams())
     t0 = time.perf_counter()
     fr = anim.frame(k, rho=rho, grey_u8=grey)
     t_first = time.perf_counter() - t0

@@ -170,16 +170,13 @@ def main(argv=None):
     sp = P.StippleParams(size=a.size)
     moved = None
     if a.clip == "mandelbrot":
-        from ..mandelbrot import zoom_darkness, zoom_frames as frames
+        from ..mandelbrot.source import zoom_animator, zoom_frames
         from ..params import MandelbrotParams
-        from ..flow.analytic import ZoomFlow
 
         mp = MandelbrotParams(frames=a.frames)
-        w, h = mp.size()
-        flow = ZoomFlow((w / 2, h / 2), mp.zoom, w, h)
-        src = frames(mp)
-        moved = lambda xy, index: flow.move(xy)  # noqa: E731
-        anim = Animator(sp, P.DensityParams(), ap, flow, darkness=zoom_darkness)
+        src = zoom_frames(mp)
+        anim = zoom_animator(mp, sp, ap)
+        moved = lambda xy, index: anim.flow.move(xy)  # noqa: E731
         rows = measure(src, anim, every=a.every, stills=not a.no_stills, png_dir=a.png, moved=moved, cache=a.cache)
     else:
         from ..io.frames import parse_resize

@@ -5,7 +5,7 @@ import sys
 
 from .. import params as P
 from ..errors import LbganimError
-from ..mandelbrot import zoom_darkness, zoom_frames as frames  # noqa: F401 - the zoom's frames, once
+from ..mandelbrot.source import zoom_animator, zoom_frames
 from ..params import MandelbrotParams  # noqa: F401 - defined with every group in params
 from . import _common as C
 
@@ -39,8 +39,6 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..animate import Animator
-    from ..flow.analytic import ZoomFlow
     from ..pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
@@ -54,11 +52,10 @@ def run(args) -> int:
     w, h = mp.size()
     C.check_animation_run(outputs, args.points_dir, mp.frames, [sp.size_map, args.config], sp, rp,
                           (w, h), "the zoom")
-    flow = ZoomFlow((w / 2, h / 2), mp.zoom, w, h)
     config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
     warmup()
     stats = render_animation(
-        frames(mp), Animator(sp, P.DensityParams(), ap, flow, darkness=zoom_darkness), outputs, fps=mp.fps, size=(w, h),
+        zoom_frames(mp), zoom_animator(mp, sp, ap), outputs, fps=mp.fps, size=(w, h),
         points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
         total=mp.frames, progress=C.show_progress(args), label="zoom", density_out=args.density_out)
     if not args.quiet:

@@ -5,7 +5,8 @@ turns it into a darkness map with a mapping that involves no per-frame normalisa
 the density of consecutive zoom frames agrees wherever the frames overlap and the analytic
 zoom flow ``F(p) = (s - 1)(p - c)`` about ``zoom_center_pixel(view)`` predicts frame k + 1
 from frame k. The double-precision guard (``PRECISION_LIMIT``, ``check_view``,
-``check_zoom``, ``max_frames``) refuses views deeper than the arithmetic can draw.
+``check_zoom``, ``max_frames``) refuses views deeper than the arithmetic can draw. The
+zoom as a frame source, with its flow, is :mod:`lbganim.mandelbrot.source`.
 
 Image coordinates follow DESIGN.md: pixel (r, c) covers [c, c+1) x [r, r+1), its centre is
 (c + 0.5, r + 0.5); x grows to the right along the real axis and y grows downwards while
@@ -19,8 +20,8 @@ import numbers
 
 import numpy as np
 
-from .errors import LbganimError
-from .kernels import mandelbrot as _k
+from ..errors import LbganimError
+from ..kernels import mandelbrot as _k
 
 #: Narrowest view (complex-plane width) that double precision draws faithfully: below
 #: about 1e-11 the smooth iteration count drifts (DESIGN.md, facts measured).
@@ -364,8 +365,8 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
     LbganimError
         A view narrower than ``PRECISION_LIMIT`` or any parameter out of range.
     """
-    from .params import MandelbrotParams as MP
-    from .params import check_value
+    from ..params import MandelbrotParams as MP
+    from ..params import check_value
 
     check_view(view)
     # the parameter table's bounds, the ones the CLI and config files are checked against
@@ -390,24 +391,3 @@ def render_density(view: MandelbrotView, *, supersample: int = 2, max_iter: int 
                     supersample, max_iter, ESCAPE_RADIUS ** 2, period, gamma, paper, ink,
                     inside, line_px, line_ink, bool(fade), out)
     return out
-
-
-def zoom_darkness(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(darkness, grey uint8) of a zoom frame, which is its darkness already (the
-    ``darkness`` of an :class:`~lbganim.animate.Animator` of the zoom)."""
-    return rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8)
-
-
-def zoom_frames(mp):
-    """Yield (k, darkness float32 (H, W)) of every frame of the zoom ``mp``
-    (a :class:`~lbganim.params.MandelbrotParams`); an Animator reads them with
-    :func:`zoom_darkness`."""
-    w, h = mp.size()
-    for k in range(mp.frames):
-        view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=mp.center,
-                         start_width=mp.start_width)
-        rho = render_density(view, supersample=mp.supersample, start_width=mp.start_width,
-                             max_iter=escape_budget(view.width, mp.start_width, mp.escape_base),
-                             period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
-                             line_px=mp.line_px)
-        yield k, rho
