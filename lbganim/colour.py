@@ -19,6 +19,7 @@ count follows from its ink), so each layer's tone is the black engine's tone.
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +45,7 @@ class ColourParams(P.ParamGroup):
                                             "#000000' (one stippled layer per pen; overrides --colors)")
     gcr: float = option(1.0, lo=0.0, hi=1.0, help="grey-component replacement of cmyk: share of the common "
                                                   "grey printed in black")
-    ink_cost: float = option(0.02, lo=0.0, hi=1.0,
+    ink_cost: float = option(0.002, lo=0.0, hi=1.0,
                              help="palette separation: cost per unit of coverage (prefers fewer dots)")
     multiclass: int = option(0, lo=0, hi=100,
                              help="multi-class relaxation iterations after stippling: each dot moves halfway "
@@ -172,47 +173,78 @@ def separate_cmyk(rgb, gcr: float = 1.0) -> np.ndarray:
     return np.ascontiguousarray(np.clip(out, 0.0, 1.0), dtype=np.float32)
 
 
-def separate(rgb, inks, *, ink_cost: float = 0.02, iterations: int = 60) -> np.ndarray:
+def separate(rgb, inks, *, ink_cost: float = 0.002, iterations: int = 60) -> np.ndarray:
     """float32 (K, H, W) coverages of any inks (K, 3 sRGB) for sRGB (H, W, 3).
 
-    Minimises sum over channels (prod_k (1 - a_k (1 - c_k)) - t)^2 + ink_cost * sum a_k
-    over a in [0, 1]^K per pixel (projected Gauss-Newton, linear light), computed once
-    per distinct colour at 6 bits a channel.
+    Minimises sum over channels w_c (prod_k (1 - a_k (1 - c_k)) - t_c)^2 + ink_cost * sum a_k
+    over a in [0, 1]^K per pixel (linear light, w_c the eye's sensitivity, see
+    :mod:`lbganim.kernels.separate`), computed once per distinct colour at 6 bits a channel.
     """
-    q = np.clip(np.round(np.asarray(rgb, np.float64).reshape(-1, 3) * 63), 0, 63).astype(np.int64)
-    key = (q[:, 0] * 64 + q[:, 1]) * 64 + q[:, 2]
-    uniq, inv = np.unique(key, return_inverse=True)
-    tq = srgb_to_linear(np.stack([uniq // 4096, (uniq // 64) % 64, uniq % 64], -1) / 63.0)
-    a = _solve(tq, 1.0 - srgb_to_linear(np.asarray(inks, np.float64)), ink_cost, iterations)
-    h, w = np.shape(rgb)[:2]
-    return np.ascontiguousarray(a[inv.reshape(-1)].T.reshape(-1, h, w), dtype=np.float32)
+    return PaletteTable(inks, ink_cost=ink_cost, iterations=iterations)(rgb)
 
 
-def _solve(target, absorb, cost, iterations):
-    """Coverages (M, K) for linear targets (M, 3) and ink absorptions (K, 3)."""
-    m, k = len(target), len(absorb)
-    a = np.full((m, k), 0.0)
-    # start: the darkest need, shared by the inks' absorption
-    a += np.clip((1.0 - target.min(axis=1))[:, None], 0, 1) * 0.5
-    lam = 1e-3
-    for _ in range(iterations):
-        f = 1.0 - a[:, :, None] * absorb[None]            # (M, K, 3) each ink's factor
-        R = np.prod(f, axis=1)                            # (M, 3)
-        r = R - target
-        with np.errstate(divide="ignore", invalid="ignore"):
-            J = -absorb[None] * np.where(f > 1e-12, R[:, None, :] / f, 0.0)  # dR/da (M, K, 3)
-        g = np.einsum("mkc,mc->mk", J, r) + 0.5 * cost
-        H = np.einsum("mkc,mlc->mkl", J, J) + lam * np.eye(k)[None]
-        step = np.linalg.solve(H, g[..., None])[..., 0]
-        a = np.clip(a - step, 0.0, 1.0)
-    return a
+class PaletteTable:
+    """The palette separation of :func:`separate` on a grid of 6-bit colours, each grid
+    colour solved the first time it is seen and kept (the frames of a video share most of
+    their colours), then corrected to each pixel's exact colour to first order (the
+    grid's step, 1/63 in sRGB, is up to 0.013 of coverage)."""
+
+    def __init__(self, inks, *, ink_cost: float = 0.002, iterations: int = 60):
+        self.absorb = 1.0 - srgb_to_linear(np.asarray(inks, np.float64))
+        self.cost, self.iterations = float(ink_cost), int(iterations)
+        k = len(self.absorb)
+        self.table = np.zeros((64 ** 3, k), np.float32)
+        self.sens = np.zeros((64 ** 3, k, 3), np.float32)
+        self.known = np.zeros(64 ** 3, bool)
+        self.grid = srgb_to_linear(np.arange(64) / 63.0)
+
+    def __call__(self, rgb) -> np.ndarray:
+        c = np.asarray(rgb, np.float64).reshape(-1, 3)
+        q = np.clip(np.round(c * 63), 0, 63).astype(np.int64)
+        key = (q[:, 0] * 64 + q[:, 1]) * 64 + q[:, 2]
+        uniq = np.unique(key)
+        new = uniq[~self.known[uniq]]
+        if len(new):
+            tq = self.grid[np.stack([new // 4096, (new // 64) % 64, new % 64], -1)]
+            self.table[new], self.sens[new] = _solve(tq, self.absorb, self.cost, self.iterations,
+                                                     sensitivity=True)
+            self.known[new] = True
+        d = srgb_to_linear(np.clip(c, 0.0, 1.0)) - self.grid[q]
+        a = self.table[key] + np.einsum("nkc,nc->nk", self.sens[key], d.astype(np.float32))
+        h, w = np.shape(rgb)[:2]
+        return np.ascontiguousarray(np.clip(a, 0.0, 1.0).T.reshape(-1, h, w), dtype=np.float32)
 
 
-def coverages(rgb, params: ColourParams) -> np.ndarray:
-    """float32 (K, H, W) coverage of each ink of ``params``."""
+def _solve(target, absorb, cost, iterations, sensitivity=False):
+    """Coverages (M, K) for linear targets (M, 3) and ink absorptions (K, 3): the
+    perceptually weighted least squares of :mod:`lbganim.kernels.separate` (and, with
+    ``sensitivity``, their derivatives (M, K, 3) by the target)."""
+    from .kernels.separate import palette_coverages
+
+    target = np.ascontiguousarray(target, np.float64)
+    out = np.empty((len(target), len(absorb)))
+    sens = np.empty((len(target), len(absorb), 3))
+    palette_coverages(target, np.ascontiguousarray(absorb, np.float64), float(cost), int(iterations), out, sens)
+    return (out, sens) if sensitivity else out
+
+
+def coverages(rgb, params: ColourParams, table: PaletteTable | None = None) -> np.ndarray:
+    """float32 (K, H, W) coverage of each ink of ``params`` (``table``: a palette's kept
+    separations, see :class:`PaletteTable`)."""
     if params.palette is None and params.colors == "cmyk":
         return separate_cmyk(rgb, params.gcr)
+    if table is not None:
+        return table(rgb)
     return separate(rgb, parse_palette(",".join(c for _, c in params.inks())), ink_cost=params.ink_cost)
+
+
+def ink_darkness(coverage, cparams: ColourParams, dparams) -> np.ndarray:
+    """The darkness map (float32 (H, W), C-contiguous) an ink's coverage is stippled over:
+    raised to the density gamma, through the overlap curve (:func:`compensate`) and
+    floored at the density epsilon."""
+    rho = np.power(coverage, np.float32(dparams.gamma)) if dparams.gamma != 1.0 else coverage
+    rho = compensate(rho) if cparams.overlap else rho
+    return np.ascontiguousarray(np.maximum(rho, np.float32(dparams.epsilon)), dtype=np.float32)
 
 
 #: coverage that LBG dots reach (rendered, overlaps counted once) for a flat darkness:
@@ -273,6 +305,11 @@ class ColourResult:
         return np.array([_rgb(c) for c in self.colours])
 
 
+def ink_params(sparams, k: int):
+    """The stipple parameters of ink ``k``: its own seed, so the inks' dots differ."""
+    return sparams.replace(seed=(sparams.seed + 7919 * k) % 2**63)
+
+
 def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
                    callback=None) -> ColourResult:
     """Stipple an RGB image: separate into ink coverages, one LBG stipple per ink.
@@ -292,10 +329,7 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
     names, colours = zip(*cparams.inks())
     layers = []
     for k, a in enumerate(cov):
-        rho = np.power(a, np.float32(dparams.gamma)) if dparams.gamma != 1.0 else a
-        rho = compensate(rho) if cparams.overlap else rho
-        rho = np.ascontiguousarray(np.maximum(rho, np.float32(dparams.epsilon)), dtype=np.float32)
-        st = Stippler(rho, sparams.replace(seed=(sparams.seed + 7919 * k) % 2**63))
+        st = Stippler(ink_darkness(a, cparams, dparams), ink_params(sparams, k))
         st.run(callback=callback)
         layers.append(st)
     if cparams.multiclass:
@@ -366,12 +400,14 @@ def svg(result: ColourResult, *, dot_scale=1.0, title="lbganim colour stipple") 
 
     Inks multiply (``mix-blend-mode: multiply``) so overlaps look as on paper.
     """
+    from .render import xml_text
+
     r0 = result.layers[0]
     w, h = r0.width, r0.height
     parts = [f'<?xml version="1.0" encoding="UTF-8"?>\n'
              f'<svg xmlns="http://www.w3.org/2000/svg" '
              f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" version="1.1" '
-             f'width="{w}" height="{h}" viewBox="0 0 {w} {h}">\n<title>{title}</title>\n'
+             f'width="{w}" height="{h}" viewBox="0 0 {w} {h}">\n<title>{xml_text(title)}</title>\n'
              f'<rect width="{w}" height="{h}" fill="white"/>\n']
     for k, (res, name, col) in enumerate(zip(result.layers, result.names, result.colours), 1):
         rad = np.asarray(res.diameter, np.float64) * 0.5 * dot_scale
@@ -404,41 +440,217 @@ def save_points(path, result: ColourResult) -> None:
          ink_id_offset=np.array(offsets, np.int64))
 
 
+def split_points(points: dict) -> list[dict]:
+    """A colour points file (:func:`save_points`, or a colour video's frame) split back into
+    one dict per ink: ``xy``, ``diameter``, ``id`` (the layer's own ids, its
+    ``ink_id_offset`` taken off) and, for a video frame, that ink's saved animation state
+    (the arrays stored as ``ink{k}_NAME``, under ``NAME``)."""
+    inks = np.asarray(points["inks"])
+    which = np.asarray(points["ink"])
+    offsets = np.asarray(points.get("ink_id_offset", np.zeros(len(inks), np.int64)), np.int64)
+    out = []
+    for k in range(len(inks)):
+        sel = which == k
+        d = dict(xy=points["xy"][sel], diameter=points["diameter"][sel], id=points["id"][sel] - offsets[k],
+                 width=points["width"], height=points["height"], colour=str(inks[k]))
+        prefix = f"ink{k}_"
+        d.update({key[len(prefix):]: v for key, v in points.items() if key.startswith(prefix)})
+        out.append(d)
+    return out
+
+
+# -- gamut ------------------------------------------------------------------------------
+#: mean CIEDE2000 between a picture and the reflectance of its separation (before any
+#: stippling) above which the inks are said not to reproduce it. Measured on hopper, a
+#: road and two street frames and a yellow ramp: CMYK 0.00, CMY or a CMYK palette
+#: 0.1-1.2, red/green/blue/black pens 0.5-1.7 (a yellow picture 26), muted tab10 pens
+#: with black 0.5-4.6; black alone 10-14 on colour photographs (0.3-0.8 on near-grey
+#: footage), cyan/magenta/black 2.8-6.5 (a yellow picture 51), brown and black 11.
+#: The stipple itself adds 4-5 (README), so above 5 the inks at least double it.
+GAMUT_WARN = 5.0
+
+
+def gamut_error(image, cparams: ColourParams, table: PaletteTable | None = None,
+                max_side: int = 256) -> float:
+    """Mean CIEDE2000 of ``image`` against the best reproduction its inks allow (the
+    reflectance of the separation under the filter model), on a copy at most
+    ``max_side`` pixels on its longer side."""
+    import cv2
+
+    rgb = to_rgb(image)
+    h, w = rgb.shape[:2]
+    if max(h, w) > max_side:
+        f = max_side / max(h, w)
+        rgb = cv2.resize(rgb, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
+    inks = parse_palette(",".join(c for _, c in cparams.inks()))
+    out = reflectance(coverages(rgb, cparams, table), inks)
+    return float(ciede2000(lab(srgb_to_linear(rgb)), lab(out)).mean())
+
+
+def gamut_warning(image, cparams: ColourParams, table: PaletteTable | None = None) -> str | None:
+    """One line saying that the inks cannot reproduce ``image`` well, or None."""
+    err = gamut_error(image, cparams, table)
+    if err <= GAMUT_WARN:
+        return None
+    names = ",".join(c for _, c in cparams.inks())
+    return (f"the inks {names} cannot reproduce this picture's colours: the best separation "
+            f"is off by a mean CIEDE2000 of {err:.1f} (over {GAMUT_WARN:g}) before stippling; "
+            f"add inks of the missing hues or use --colors cmyk")
+
+
+# -- animation --------------------------------------------------------------------------
+@dataclass
+class _Layer:
+    """One ink's dots, as :func:`render` and :func:`svg` read them."""
+
+    xy: np.ndarray
+    diameter: np.ndarray
+    width: int
+    height: int
+
+    def __len__(self):
+        return len(self.xy)
+
+
+@dataclass
+class InkDots:
+    """All inks' dots of one frame, as a points file holds them: ``id`` unique across
+    inks (each ink's ids plus its offset), ``ink`` the layer of each dot; ``layers`` each
+    ink's :class:`~lbganim.stipple.Result`."""
+
+    xy: np.ndarray
+    diameter: np.ndarray
+    id: np.ndarray
+    ink: np.ndarray
+    width: int
+    height: int
+    layers: list
+
+    def __len__(self):
+        return len(self.xy)
+
+
 class ColourAnimator:
     """Coherent colour animation: one :class:`~lbganim.animate.Animator` per ink, all fed
     the same optical flow (computed once per frame from the grey frames), so every ink's
-    dots travel with the content together and scene cuts are found alike in every layer.
+    dots travel with the content together; the first ink's cut detector decides the
+    scene cuts of every ink.
 
-    ``frame(index, rgb)`` returns one :class:`~lbganim.animate.FrameResult` per ink.
+    It speaks the Animator's language to :func:`lbganim.pipeline.render_animation`:
+    ``density_of(frame)`` gives the inks' darkness maps stacked (K, H, W) and the grey the
+    flow is computed on, ``frame`` an :class:`~lbganim.animate.FrameResult` whose result
+    is an :class:`InkDots`, ``state``/``restore`` the points file's extra arrays (the
+    colour points file's ``ink``, ``inks``, ``ink_id_offset`` and each ink's state as
+    ``ink{k}_NAME``), ``raster``/``svg`` the subtractive picture and one SVG layer per ink.
+
+    Ids: ink k's ids are its animator's plus ``k * span``, span = 2**63 / K rounded down
+    to whole shots, so they are unique across inks and frames; frame indices must stay
+    under span / 2**32 (2**29 for CMYK).
     """
 
     def __init__(self, cparams: ColourParams, stipple, density, animate, flow):
         from .animate import Animator
+        from .shots import MAX_FRAME_INDEX, SHOT_STRIDE
 
         if density.invert:
             raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
         self.cp, self.dp, self.flow = cparams, density, flow
         self.names, self.colours = (list(x) for x in zip(*cparams.inks()))
-        self.animators = [Animator(stipple.replace(seed=(stipple.seed + 7919 * k) % 2**63), density,
-                                   animate, flow) for k in range(len(self.names))]
+        self.inks = parse_palette(",".join(self.colours))
+        k = len(self.colours)
+        span = (MAX_FRAME_INDEX + 1) // k * SHOT_STRIDE
+        self.offsets = np.arange(k, dtype=np.int64) * np.int64(span)
+        self.frame_limit = span // SHOT_STRIDE - 1  # the last frame index whose ids fit
+        self.animators = [Animator(ink_params(stipple, j), density, animate, flow) for j in range(k)]
+        self.table = PaletteTable(self.inks, ink_cost=cparams.ink_cost) if cparams.palette is not None else None
         self.prev_grey = None
 
-    def frame(self, index: int, frame) -> list:
-        import cv2
+    @property
+    def sp(self):
+        return self.animators[0].sp
 
-        from .animate import Prepared
+    def density_of(self, frame) -> tuple[np.ndarray, np.ndarray]:
+        """(darkness float32 (K, H, W) of every ink, grey uint8 (H, W)) of an RGB/grey frame."""
+        from .image import grey_u8
 
-        rgb = to_rgb(frame)
-        cov = coverages(rgb, self.cp)
-        grey = np.ascontiguousarray(cv2.cvtColor((rgb * 255 + 0.5).astype(np.uint8), cv2.COLOR_RGB2GRAY))
-        flow = None
-        if self.prev_grey is not None and getattr(self.flow, "needs_frames", True):
-            flow = self.flow(self.prev_grey, grey, index - 1)
-        self.prev_grey = grey
-        out = []
-        for a, c in zip(self.animators, cov):
-            rho = np.power(c, np.float32(self.dp.gamma)) if self.dp.gamma != 1.0 else c
-            rho = compensate(rho) if self.cp.overlap else rho
-            rho = np.ascontiguousarray(np.maximum(rho, np.float32(self.dp.epsilon)), dtype=np.float32)
-            out.append(a.frame(index, prepared=Prepared(rho, grey, flow)))
+        cov = coverages(to_rgb(frame), self.cp, self.table)
+        rho = np.stack([ink_darkness(c, self.cp, self.dp) for c in cov])
+        return rho, grey_u8(frame)
+
+    def frame(self, index: int, frame=None, *, prepared=None, cut: bool | None = None):
+        """Stipple the next frame (an image, or a :class:`~lbganim.animate.Prepared` one
+        whose ``rho`` is (K, H, W)); returns a :class:`~lbganim.animate.FrameResult`."""
+        from .animate import FrameResult, Prepared
+
+        if not 0 <= index <= self.frame_limit:
+            raise LbganimError(f"frame index {index} is out of range for {len(self.colours)} inks' ids "
+                               f"(0..{self.frame_limit})")
+        if prepared is None:
+            t0 = time.perf_counter()
+            rho, grey = self.density_of(frame)
+            t = {"density": time.perf_counter() - t0}
+            flow = None
+            if self.prev_grey is not None and getattr(self.flow, "needs_frames", True):
+                t0 = time.perf_counter()
+                flow = self.flow(self.prev_grey, grey, index - 1)
+                t["flow"] = time.perf_counter() - t0
+            prepared = Prepared(rho, grey, flow, t)
+        self.prev_grey = prepared.grey_u8
+        outs = []
+        for k, a in enumerate(self.animators):
+            # the frame's shared costs (density, flow) are counted once, with the first ink
+            p = Prepared(prepared.rho[k], prepared.grey_u8, prepared.flow, prepared.timings if k == 0 else {})
+            outs.append(a.frame(index, prepared=p, cut=cut if k == 0 else outs[0].cut))
+        timings = {}
+        for o in outs:
+            for key, v in o.timings.items():
+                timings[key] = timings.get(key, 0.0) + v
+        dots = self._join([o.result for o in outs])
+        n = sum(len(o.result.xy) for o in outs)
+        recomputed = (sum(o.recomputed * len(o.result.xy) for o in outs) / n) if n else 0.0
+        return FrameResult(index, dots, cut=outs[0].cut, advected=sum(o.advected for o in outs),
+                           difference=outs[0].difference, timings=timings, recomputed=recomputed,
+                           active=sum(o.active for o in outs))
+
+    def _join(self, layers) -> InkDots:
+        r0 = layers[0]
+        return InkDots(np.concatenate([r.xy for r in layers]).reshape(-1, 2),
+                       np.concatenate([r.diameter for r in layers]),
+                       np.concatenate([np.asarray(r.id, np.int64) + off for r, off in zip(layers, self.offsets)]),
+                       np.concatenate([np.full(len(r.xy), k, np.int64) for k, r in enumerate(layers)]),
+                       r0.width, r0.height, list(layers))
+
+    # -- the points file ---------------------------------------------------------------
+    def state(self) -> dict:
+        """The colour points file's arrays besides the dots, and each ink's animation state."""
+        layers = [a.prev for a in self.animators]
+        out = dict(ink=np.concatenate([np.full(len(r.xy), k, np.int64) for k, r in enumerate(layers)]),
+                   inks=np.array(self.colours), ink_id_offset=self.offsets,
+                   next_id=np.int64(max(int(off) + int(r.next_id) for off, r in zip(self.offsets, layers))))
+        for k, a in enumerate(self.animators):
+            out.update({f"ink{k}_{key}": v for key, v in a.state().items()})
         return out
+
+    def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
+        """Continue after a saved frame (its points file and its source frame)."""
+        inks = [str(c) for c in np.asarray(points.get("inks", []))]
+        if inks != self.colours:
+            raise LbganimError(f"cannot resume: the points file's inks {inks} are not {self.colours}")
+        for a, part in zip(self.animators, split_points(points)):
+            a.restore(part, grey_u8, width, height)
+        self.prev_grey = grey_u8
+
+    # -- drawing -----------------------------------------------------------------------
+    def layers(self, xy, diameter, ink, width, height) -> list:
+        ink = np.asarray(ink)
+        return [_Layer(np.asarray(xy)[ink == k], np.asarray(diameter)[ink == k], width, height)
+                for k in range(len(self.colours))]
+
+    def raster(self, xy, diameter, ink, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
+        """uint8 (H', W', 3): the dots in their inks, subtractively (:func:`render`)."""
+        return render(self.layers(xy, diameter, ink, width, height), self.inks, scale=scale, dot_scale=dot_scale)
+
+    def svg(self, xy, diameter, ink, width, height, *, dot_scale=1.0, title="lbganim colour stipple") -> str:
+        """SVG text with one layer per ink (:func:`svg`)."""
+        res = ColourResult(self.layers(xy, diameter, ink, width, height), self.names, self.colours, None)
+        return svg(res, dot_scale=dot_scale, title=title)

@@ -222,6 +222,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                                       **(ENCODER if Path(o.path).suffix.lower() != ".gif" else {})))
              for o in outputs if o.kind == "video"]
     seqs = [o for o in outputs if o.kind != "video"]
+    draw_raster, draw_svg = drawing(animator)
     stats = RenderStats()
     bar = None
     if progress:
@@ -256,12 +257,14 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                 if n == done - 1:
                     animator.restore(pts, frame.grey_u8, w, h)
                 xy, diameter, ids = pts["xy"], pts["diameter"], pts["id"]
+                ink = pts.get("ink")
                 stats.resumed += 1
                 cut = False
             else:
                 fr = animator.frame(index, prepared=frame)
                 res = fr.result
                 xy, diameter, ids = res.xy, res.diameter, res.id
+                ink = getattr(res, "ink", None)
                 stats.frames += 1
                 stats.cuts += int(fr.cut)
                 stats.add(fr.timings)
@@ -272,7 +275,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             t0 = time.perf_counter()
             stats.points.append(len(xy))
             if sinks or any(o.kind == "png" for o in seqs):
-                img = raster(xy, diameter, w, h, scale=rp.scale, dot_scale=rp.dot_scale)
+                img = draw_raster(xy, diameter, ink, w, h, scale=rp.scale, dot_scale=rp.dot_scale)
                 for s in sinks:
                     s.write(img)
             for o in seqs:
@@ -282,8 +285,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                         _write_png(path, img)
                 else:
                     if not (n < done and path.exists()):
-                        write_text(path, svg(xy, diameter, w, h, dot_scale=rp.dot_scale,
-                                             title=f"lbganim frame {n}"))
+                        write_text(path, draw_svg(xy, diameter, ink, w, h, dot_scale=rp.dot_scale,
+                                                  title=f"lbganim frame {n}"))
             stats.add({"render+encode": time.perf_counter() - t0})
             if bar is not None:
                 bar.update(1)
@@ -307,6 +310,16 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     if stats.frames + stats.resumed == 0:
         raise LbganimError("the source gave no frames")
     return stats
+
+
+def drawing(animator):
+    """(raster, svg) of a frame's dots ``(xy, diameter, ink, width, height, **options)``:
+    black dots (:mod:`lbganim.render`), or a colour animator's own (one with ``inks``,
+    :class:`lbganim.colour.ColourAnimator`: each dot in the ink its ``ink`` entry names)."""
+    if getattr(animator, "inks", None) is not None:
+        return animator.raster, animator.svg
+    return (lambda xy, d, ink, w, h, **kw: raster(xy, d, w, h, **kw),
+            lambda xy, d, ink, w, h, **kw: svg(xy, d, w, h, **kw))
 
 
 def _sidecar(path) -> Path:

@@ -205,13 +205,13 @@ def test_colour_video_layers_share_one_flow_and_follow_it(rng):
                           AnimateParams(), Slide())
     prev = None
     for i, fr in enumerate(frames):
-        out = ca.frame(i, fr)
+        out = ca.frame(i, fr).result.layers
         assert len(out) == 4
         if prev is not None:
             for a, b in zip(prev, out):
-                ids, ia, ib = np.intersect1d(a.result.id, b.result.id, return_indices=True)
-                assert len(ids) > 0.7 * len(a.result.id)
-                dx = b.result.xy[ib, 0] - a.result.xy[ia, 0]
+                ids, ia, ib = np.intersect1d(a.id, b.id, return_indices=True)
+                assert len(ids) > 0.7 * len(a.id)
+                dx = b.xy[ib, 0] - a.xy[ia, 0]
                 assert abs(np.median(dx) - 2.0) < 0.25, np.median(dx)
         prev = out
     assert Slide.calls == len(frames) - 1

@@ -143,12 +143,13 @@ def sidecar(path) -> Path:
     return p.with_name(p.stem + ".config.toml")
 
 
-def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, what):
+def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, what, layers=1):
     """Before any work on an animation: every file it would write (videos and their
     sidecars, each frame of a sequence, the points files and their config) must not be an
     input; the memory of a frame and the dot count must fit.
 
-    ``n_frames`` is how many frames will be written (None: unknown, checked up to 100000).
+    ``n_frames`` is how many frames will be written (None: unknown, checked up to 100000);
+    ``layers`` how many inks are stippled (each its own stippler and animation state).
     """
     from ..limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL, check_dots, check_memory
     from ..pipeline import POINTS_NAME
@@ -171,7 +172,8 @@ def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, wha
             targets += [pdir / POINTS_NAME.format(k) for k in range(n)]
     refuse_overwrite(targets, inputs)
     w, h = size
-    raster = 5 * rp.scale ** 2 * 5 if outputs else 0  # the frame and up to 4 queued copies
-    check_memory(w * h * (STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL + raster),
+    # the frame and up to 4 queued copies; colour: the inks' coverages and reflectance too
+    raster = (5 * 5 if layers == 1 else 120) * rp.scale ** 2 if outputs else 0
+    check_memory(w * h * (layers * (STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL) + raster),
                  f"a {w}x{h} frame of {what}")
     check_dots(sp, w, h, None, what=f"a frame of {what}")

@@ -30,6 +30,9 @@ def add_parser(sub):
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
+    from ..colour import ColourParams
+
+    C.add_group(p, ColourParams, skip=("multiclass",))
     batch.add_args(p)
     p.set_defaults(run=run)
 
@@ -70,6 +73,29 @@ def resolve_groups(args):
     return C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
 
 
+def resolve_colour(args):
+    """The colour inks of a render (ColourParams; ``is_colour`` False for black ink)."""
+    from ..colour import ColourParams
+
+    (cp,) = C.resolve(args, ColourParams)
+    if cp.is_colour and cp.multiclass:
+        raise LbganimError("multiclass relaxation is for still images (lbganim image): a colour "
+                           "video keeps every ink's dots on the flow")
+    return cp
+
+
+def make_animator(groups, cp, flow):
+    """The frame loop's animator: black ink, or one Animator per ink sharing the flow."""
+    ap, sp, dp = groups[:3]
+    if cp is not None and cp.is_colour:
+        from ..colour import ColourAnimator
+
+        return ColourAnimator(cp, sp, dp, ap, flow)
+    from ..animate import Animator
+
+    return Animator(sp, dp, ap, flow)
+
+
 def config_text(args, input, fps, groups) -> str:
     """The TOML saved beside the outputs (compared by --resume)."""
     source_line = (f"lbganim video {input} start={args.start} frames={args.frames} "
@@ -78,7 +104,6 @@ def config_text(args, input, fps, groups) -> str:
 
 
 def run(args) -> int:
-    from ..animate import Animator
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source
@@ -94,15 +119,19 @@ def run(args) -> int:
         raise LbganimError(f"--start must be in 0..{MAX_FRAMES} (got {args.start})")
     if args.fps is not None:
         check_fps(args.fps, "--fps")
+    cp = resolve_colour(args)
     if batch.wanted(args):  # several inputs, --workers or --scheduler
         return batch.run(args, sys.modules[__name__])
     ap, sp, dp, rp = resolve_groups(args)
+    if cp.is_colour and dp.invert:
+        raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
     source = open_source(args.input[0], start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
     try:
         files = getattr(source, "files", None) or [args.input[0]]
         C.check_animation_run(outputs, args.points_dir, source.n_frames,
-                              [*files, sp.size_map, args.config], sp, rp, source.size, args.input[0])
+                              [*files, sp.size_map, args.config], sp, rp, source.size, args.input[0],
+                              layers=len(cp.inks()) if cp.is_colour else 1)
     except BaseException:
         source.close()
         raise
@@ -113,11 +142,14 @@ def run(args) -> int:
         source.close()
         raise
     fps = args.fps or source.fps
-    config = config_text(args, args.input[0], fps, (ap, sp, dp, rp))
+    groups = (ap, sp, dp, rp) + ((cp,) if cp.is_colour else ())
+    config = config_text(args, args.input[0], fps, groups)
+    animator = make_animator(groups, cp, flow)
     warmup()
     with source:
+        frames = _warn_gamut(source, animator) if cp.is_colour else source
         stats = render_animation(
-            source, Animator(sp, dp, ap, flow), outputs, fps=fps, size=source.size,
+            frames, animator, outputs, fps=fps, size=source.size,
             points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
             total=source.n_frames, progress=C.show_progress(args))
         if source.truncated:
@@ -130,3 +162,20 @@ def run(args) -> int:
         print("time per stage (s/frame): " + ", ".join(
             f"{k} {v / max(stats.frames, 1):.3f}" for k, v in stats.timings.items()), file=sys.stderr)
     return 0
+
+
+def _warn_gamut(source, animator):
+    """The source's frames, after a warning if the inks cannot reproduce the first one."""
+    import itertools
+
+    from ..colour import gamut_warning
+
+    frames = iter(source)
+    try:
+        first = next(frames)
+    except StopIteration:
+        return iter(())
+    msg = gamut_warning(first[1], animator.cp, animator.table)
+    if msg:
+        C.warn(f"{msg} (first frame)")
+    return itertools.chain([first], frames)
