@@ -559,7 +559,7 @@ class ColourAnimator:
         self.inks = parse_palette(",".join(self.colours))
         k = len(self.colours)
         span = (MAX_FRAME_INDEX + 1) // k * SHOT_STRIDE
-        self.offsets = np.arange(k, dtype=np.int64) * np.int64(span)
+        self.offsets = np.array([j * span for j in range(k)], np.int64)  # (k - 1) span < 2**63
         self.frame_limit = span // SHOT_STRIDE - 1  # the last frame index whose ids fit
         self.animators = [Animator(ink_params(stipple, j), density, animate, flow) for j in range(k)]
         self.table = PaletteTable(self.inks, ink_cost=cparams.ink_cost) if cparams.palette is not None else None

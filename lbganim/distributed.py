@@ -67,7 +67,7 @@ class Job:
     keep_points: bool
     work: str
     config_text: str
-    params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams)
+    params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams[, ColourParams])
 
     @property
     def videos(self) -> list[Output]:
@@ -115,23 +115,22 @@ def scan(job: Job) -> tuple[list[int], int]:
     from .io.frames import open_source
     from .shots import detect_cuts
 
-    ap, sp, dp, _ = job.params
-    anim = Animator(sp, dp, ap, flow=None)  # only for its grey conversion
+    ap, sp, dp = job.params[:3]
+    anim = Animator(sp, dp, ap, flow=None)  # only for its grey conversion (colour's too)
     with open_source(job.input, start=job.start, frames=job.frames, resize=job.resize) as src:
         return detect_cuts(((k, anim.density_of(f)[1]) for k, (_, f) in enumerate(src)), ap)
 
 
 def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     """Render one shot into its final points/sequence files and its video segments."""
-    from .animate import Animator
     from .flow import make_flow
     from .io.frames import open_source
-    from .pipeline import render_animation
+    from .pipeline import make_animator, render_animation
     from .warmup import warmup
 
     _set_threads(threads)
     warmup()
-    ap, sp, dp, rp = job.params
+    ap, sp, dp, rp = job.params[:4]
     outputs = [Output("video", str(job.segment(k, shot))) for k in range(len(job.videos))
                if job.segmented(k)]
     outputs += [o for o in job.outputs if o.kind != "video"]
@@ -142,7 +141,7 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
         if tuple(src.size) != tuple(job.size):
             raise LbganimError(f"{job.input}: frame size {src.size} at frame {shot.first} differs "
                                f"from {job.size}")
-        stats = render_animation(src, Animator(sp, dp, ap, make_flow(ap.flow, scale=ap.flow_scale)),
+        stats = render_animation(src, make_animator(job.params, make_flow(ap.flow, scale=ap.flow_scale)),
                                  outputs, fps=job.fps, size=job.size, points_dir=job.points_dir,
                                  resume=True, render=rp, first=shot.first, on_frame=report)
     got = stats.frames + stats.resumed
@@ -424,16 +423,18 @@ def encode_from_points(job: Job, output: Output, n_frames: int):
     """Render frames 0..n-1 from the points files and encode them (the sequential way)."""
     from .io.points import load_points
     from .io.sinks import BackgroundSink, open_sink
-    from .render import raster
+    from .pipeline import drawing, make_animator
 
     rp = job.params[3]
+    raster = drawing(make_animator(job.params, None))[0]  # black, or the inks
     w, h = job.size
     sink = BackgroundSink(open_sink(output.path, fps=job.fps,
                                     size=(int(round(w * rp.scale)), int(round(h * rp.scale)))))
     try:
         for n in range(n_frames):
             pts = load_points(Path(job.points_dir) / POINTS_NAME.format(n))
-            sink.write(raster(pts["xy"], pts["diameter"], w, h, scale=rp.scale, dot_scale=rp.dot_scale))
+            sink.write(raster(pts["xy"], pts["diameter"], pts.get("ink"), w, h, scale=rp.scale,
+                              dot_scale=rp.dot_scale))
         sink.close()
     except BaseException:
         sink.abort()

@@ -312,6 +312,22 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     return stats
 
 
+def make_animator(groups, flow):
+    """The animator of a render's parameter groups (AnimateParams, StippleParams,
+    DensityParams[, RenderParams[, ColourParams]]): black ink, or with colour inks one
+    :class:`~lbganim.animate.Animator` per ink sharing one flow
+    (:class:`lbganim.colour.ColourAnimator`)."""
+    ap, sp, dp = groups[:3]
+    cp = groups[4] if len(groups) > 4 else None
+    if cp is not None and cp.is_colour:
+        from .colour import ColourAnimator
+
+        return ColourAnimator(cp, sp, dp, ap, flow)
+    from .animate import Animator
+
+    return Animator(sp, dp, ap, flow)
+
+
 def drawing(animator):
     """(raster, svg) of a frame's dots ``(xy, diameter, ink, width, height, **options)``:
     black dots (:mod:`lbganim.render`), or a colour animator's own (one with ``inks``,

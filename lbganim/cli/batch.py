@@ -103,9 +103,9 @@ def run(args, video) -> int:
     planned = [_plan(args, video, *item) for item in plan]
     inputs = [f for pl in planned for f in pl["files"]]
     for pl in planned:
-        _, sp, _, rp = pl["groups"]
+        sp, rp = pl["groups"][1], pl["groups"][3]
         C.check_animation_run(pl["outputs"], pl["pdir"], pl["n_frames"], inputs + pl["extra"],
-                              sp, rp, pl["size"], pl["input"])
+                              sp, rp, pl["size"], pl["input"], layers=video.layers(pl["groups"]))
     _refuse_feedback(planned, parallel)
     if not parallel:
         return _sequential(args, plan, video)

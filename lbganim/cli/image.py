@@ -147,7 +147,7 @@ def _progress(args, sp):
 
 def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int:
     """``lbganim image`` with colour inks: all outputs of every ink."""
-    from ..colour import render, save_points, stipple_colour, svg
+    from ..colour import gamut_warning, render, save_points, stipple_colour, svg
     from ..image import to_rgb
     from ..io.atomic import write_text
     from ..io.sinks import write_png
@@ -159,6 +159,9 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
         from ..plotter import fit
 
         fit(rgb.shape[1], rgb.shape[0], pp)
+    msg = gamut_warning(rgb, cp)
+    if msg:
+        C.warn(msg)
     warmup()
     bar = _progress(args, sp)
     res = stipple_colour(rgb, cp, sp, dp, callback=bar.update if bar else None)

@@ -70,7 +70,11 @@ MAX_FRAMES = 2**31 - 1
 
 
 def resolve_groups(args):
-    return C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+    """(AnimateParams, StippleParams, DensityParams, RenderParams[, ColourParams]): the
+    colour group only for colour inks, so black renders keep their configs."""
+    groups = C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+    cp = resolve_colour(args)
+    return groups + [cp] if cp.is_colour else groups
 
 
 def resolve_colour(args):
@@ -84,16 +88,9 @@ def resolve_colour(args):
     return cp
 
 
-def make_animator(groups, cp, flow):
-    """The frame loop's animator: black ink, or one Animator per ink sharing the flow."""
-    ap, sp, dp = groups[:3]
-    if cp is not None and cp.is_colour:
-        from ..colour import ColourAnimator
-
-        return ColourAnimator(cp, sp, dp, ap, flow)
-    from ..animate import Animator
-
-    return Animator(sp, dp, ap, flow)
+def layers(groups) -> int:
+    """How many inks a render's groups stipple (1: black)."""
+    return len(groups[4].inks()) if len(groups) > 4 else 1
 
 
 def config_text(args, input, fps, groups) -> str:
@@ -107,7 +104,7 @@ def run(args) -> int:
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source
-    from ..pipeline import parse_outputs, print_summary, render_animation
+    from ..pipeline import make_animator, parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
     outputs = parse_outputs(args.output)
@@ -122,7 +119,8 @@ def run(args) -> int:
     cp = resolve_colour(args)
     if batch.wanted(args):  # several inputs, --workers or --scheduler
         return batch.run(args, sys.modules[__name__])
-    ap, sp, dp, rp = resolve_groups(args)
+    groups = resolve_groups(args)
+    ap, sp, dp, rp = groups[:4]
     if cp.is_colour and dp.invert:
         raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
     source = open_source(args.input[0], start=args.start, frames=args.frames,
@@ -131,7 +129,7 @@ def run(args) -> int:
         files = getattr(source, "files", None) or [args.input[0]]
         C.check_animation_run(outputs, args.points_dir, source.n_frames,
                               [*files, sp.size_map, args.config], sp, rp, source.size, args.input[0],
-                              layers=len(cp.inks()) if cp.is_colour else 1)
+                              layers=layers(groups))
     except BaseException:
         source.close()
         raise
@@ -142,9 +140,8 @@ def run(args) -> int:
         source.close()
         raise
     fps = args.fps or source.fps
-    groups = (ap, sp, dp, rp) + ((cp,) if cp.is_colour else ())
     config = config_text(args, args.input[0], fps, groups)
-    animator = make_animator(groups, cp, flow)
+    animator = make_animator(groups, flow)
     warmup()
     with source:
         frames = _warn_gamut(source, animator) if cp.is_colour else source
