@@ -6,7 +6,8 @@ is ten shifted copies of the 20k one), pen-up travel and time of lbganim's order
 same strokes in creation order (skipped if vpype is not installed: ``pip install
 '.[plotter]'``). Colour: CMYK stippling of a 512 x 512 photograph (scikit-image's
 astronaut if installed, else a procedural colour picture) at 2.5 px dots, with its
-quality (tone error per ink, mean CIEDE2000 of the blurred pictures).
+quality (tone error per ink, mean CIEDE2000 of the blurred pictures), and a short CMYK
+video through the frame loop (frames/s).
 
 Hook: ``from lbganim.bench_plotter import run; run(quick)``.
 """
@@ -94,6 +95,33 @@ def bench_colour(size: int = 512, dot: float = 2.5):
     return dict(name=name, wall=wall, cpu=cpu, **q)
 
 
+def bench_colour_video(w: int = 320, h: int = 180, frames: int = 12, dot: float = 2.5):
+    """CMYK video through :func:`lbganim.pipeline.render_animation` (an MP4 in a temporary
+    folder): a procedural colour picture panning 2 px a frame; the whole loop, frame 0 included."""
+    import tempfile
+    from pathlib import Path
+
+    from . import colour as C
+    from .flow import make_flow
+    from .params import AnimateParams, DensityParams, StippleParams
+    from .pipeline import Output, render_animation
+
+    y, x = np.mgrid[0:h, 0:w] / h
+
+    def frame(i):
+        xs = x - 2.0 * i / h
+        img = np.stack([0.5 + 0.5 * np.sin(6 * xs), 0.5 + 0.5 * np.cos(5 * y + 3 * xs), 0.3 + 0.6 * xs * y], -1)
+        return (np.clip(img, 0, 1) * 255).astype(np.uint8)
+
+    ap = AnimateParams()
+    anim = C.ColourAnimator(C.ColourParams(colors="cmyk"), StippleParams(size=dot), DensityParams(), ap,
+                            make_flow(ap.flow, scale=ap.flow_scale))
+    with tempfile.TemporaryDirectory() as d:
+        (stats, wall, cpu) = _timed(render_animation, ((i, frame(i)) for i in range(frames)), anim,
+                                    [Output("video", str(Path(d) / "c.mp4"))], fps=25, size=(w, h))
+    return dict(frames=frames, wall=wall, cpu=cpu, dots=int(np.mean(stats.points)), size=(w, h))
+
+
 def run(quick: bool = False) -> None:
     import os
 
@@ -112,6 +140,10 @@ def run(quick: bool = False) -> None:
     print(f"colour CMYK stipple of {c['name']}: {c['wall']:.1f} s wall / {c['cpu']:.1f} s cpu, dots per ink "
           f"{c['dots']}, tone error per ink {[round(t, 4) for t in c['tone_error']]}, "
           f"mean CIEDE2000 {c['ciede2000']:.2f} (blur sigma {c['sigma']:.2f} px)")
+    v = bench_colour_video(frames=6 if quick else 12)
+    print(f"colour CMYK video {v['size'][0]}x{v['size'][1]}, {v['frames']} frames (frame 0 included), "
+          f"{v['dots']} dots per frame: {v['frames'] / v['wall']:.2f} frames/s wall, "
+          f"{v['cpu'] / v['frames']:.2f} s cpu per frame")
 
 
 if __name__ == "__main__":

@@ -111,6 +111,56 @@ def measure(frames, animator, *, every=5, stills=True, out=sys.stdout, png_dir=N
     return rows
 
 
+def measure_colour(frames, animator, *, every=10, out=sys.stdout, png_dir=None):
+    """The colour form of :func:`measure`: ``animator`` a
+    :class:`~lbganim.colour.ColourAnimator`; every ``every``-th frame is also stippled as
+    a colour still (:func:`lbganim.colour.stipple_colour`, same parameters and seeds), and
+    both are measured by :func:`lbganim.colour.quality`: per ink the tone error of the
+    rendered dots (blurred at twice that ink's dot spacing), its ratio video / still, and
+    the mean CIEDE2000 of the blurred pictures. Returns the rows (dicts)."""
+    from . import colour as C
+
+    rows = []
+    names = animator.names
+    print(f"{'frame':>5} {'dots':>6} " + " ".join(f"{n[:7]:>7}" for n in names) + "  ratio per ink"
+          + f"{'':>{max(0, 8 * len(names) - 13)}} {'dE00':>5} {'still':>5} {'ms':>6}", file=out, flush=True)
+    for index, frame in frames:
+        t0 = time.perf_counter()
+        fr = animator.frame(index, frame)
+        ms = 1e3 * (time.perf_counter() - t0)
+        if index % every:
+            continue
+        cov = C.coverages(C.to_rgb(frame), animator.cp, animator.table)
+        video = C.ColourResult(fr.result.layers, names, animator.colours, cov)
+        qv = C.quality(frame, video)
+        still = C.stipple_colour(frame, animator.cp, animator.sp, animator.dp)
+        qs = C.quality(frame, still)
+        ratio = [a / b if b > 0 else float("nan") for a, b in zip(qv["tone_error"], qs["tone_error"])]
+        rows.append(dict(frame=index, dots=len(fr.result.xy), tone=qv["tone_error"], still_tone=qs["tone_error"],
+                         ratio=ratio, ciede2000=qv["ciede2000"], still_ciede2000=qs["ciede2000"], ms=ms))
+        print(f"{index:5d} {len(fr.result.xy):6d} " + " ".join(f"{t:7.4f}" for t in qv["tone_error"]) + "  "
+              + " ".join(f"{r:7.2f}" for r in ratio) + f" {qv['ciede2000']:5.2f} {qs['ciede2000']:5.2f} {ms:6.0f}",
+              file=out, flush=True)
+        if png_dir is not None:
+            from pathlib import Path
+
+            import imageio.v3 as iio
+
+            Path(png_dir).mkdir(parents=True, exist_ok=True)
+            from .image import to_rgb_u8
+
+            pics = [to_rgb_u8(frame), C.render(video.layers, video.inks), C.render(still.layers, still.inks)]
+            iio.imwrite(Path(png_dir) / f"{index:06d}.png", np.concatenate(pics, axis=1))
+    r = np.array([row["ratio"] for row in rows])
+    t = np.array([row["tone"] for row in rows])
+    print("per ink (" + ", ".join(names) + f"): tone error max {np.round(t.max(0), 4).tolist()}, ratio to "
+          f"still max {np.round(r.max(0), 2).tolist()} mean {np.round(r.mean(0), 2).tolist()}; CIEDE2000 "
+          f"{min(x['ciede2000'] for x in rows):.2f}-{max(x['ciede2000'] for x in rows):.2f} (stills "
+          f"{min(x['still_ciede2000'] for x in rows):.2f}-{max(x['still_ciede2000'] for x in rows):.2f})",
+          file=out)
+    return rows
+
+
 def _pngs(folder, index, video, still, rho):
     from pathlib import Path
 
@@ -155,6 +205,8 @@ def main(argv=None):
     ap_.add_argument("--no-stills", action="store_true")
     ap_.add_argument("--png", help="folder for side-by-side PNGs (input | video | still)")
     ap_.add_argument("--cache", help="folder keeping the stills between runs")
+    ap_.add_argument("--colors", choices=("cmyk",), help="colour inks (per-ink tone and CIEDE2000)")
+    ap_.add_argument("--palette", help="colour pens as hex, comma-separated")
     a = ap_.parse_args(argv)
     over = {}
     for kv in a.set:
@@ -180,6 +232,17 @@ def main(argv=None):
         moved = lambda xy, index: flow.move(xy)  # noqa: E731
         anim = Animator(sp, P.DensityParams(), ap, flow)
         rows = measure(src, anim, every=a.every, stills=not a.no_stills, png_dir=a.png, moved=moved, cache=a.cache)
+    elif a.colors or a.palette:
+        from .cli.video import parse_resize
+        from .colour import ColourAnimator, ColourParams
+        from .flow import make_flow
+        from .io.frames import open_source
+
+        cp = ColourParams(colors=a.colors or "black", palette=a.palette)
+        anim = ColourAnimator(cp, sp, P.DensityParams(), ap, make_flow(ap.flow, scale=ap.flow_scale))
+        with open_source(a.clip, start=a.start, frames=a.frames, resize=parse_resize(a.resize)) as src:
+            measure_colour(src, anim, every=a.every, png_dir=a.png)
+        return
     else:
         from .cli.video import parse_resize
         from .flow import make_flow

@@ -462,11 +462,11 @@ def split_points(points: dict) -> list[dict]:
 # -- gamut ------------------------------------------------------------------------------
 #: mean CIEDE2000 between a picture and the reflectance of its separation (before any
 #: stippling) above which the inks are said not to reproduce it. Measured on hopper, a
-#: road and two street frames and a yellow ramp: CMYK 0.00, CMY or a CMYK palette
-#: 0.1-1.2, red/green/blue/black pens 0.5-1.7 (a yellow picture 26), muted tab10 pens
-#: with black 0.5-4.6; black alone 10-14 on colour photographs (0.3-0.8 on near-grey
-#: footage), cyan/magenta/black 2.8-6.5 (a yellow picture 51), brown and black 11.
-#: The stipple itself adds 4-5 (README), so above 5 the inks at least double it.
+#: road and two street frames, a grey and a yellow ramp: CMYK 0.00, a CMY or CMYK palette
+#: 0.0-0.8, red/green/blue/black pens 0.2-1.5 (the yellow ramp 26), muted tab10 pens with
+#: black 0.2-4.7; black alone 10-14 on colour photographs (0.0-0.6 on grey or near-grey
+#: pictures), cyan/magenta/black 0.5-6.3 (the yellow ramp 51), brown and black 11.
+#: A stipple itself scores 3-5 (README), so above 5 the inks at least double that.
 GAMUT_WARN = 5.0
 
 

@@ -156,7 +156,9 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     ----------
     frames : iterable of (index, frame) where frame is an RGB/grey uint8 image, or of
         (index, (rho, grey_u8)) for procedural sources that make their density directly.
-    animator : :class:`~lbganim.animate.Animator`
+    animator : :class:`~lbganim.animate.Animator`, or :class:`lbganim.colour.ColourAnimator`
+        (one per ink, one flow): its frames' dots carry an ``ink`` array and the outputs
+        are drawn in its inks (:func:`drawing`).
     outputs : list of :class:`Output`
     fps : float; size : (W, H) of the frames.
     render : RenderParams for the raster and SVG outputs.

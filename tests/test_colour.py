@@ -152,6 +152,9 @@ def test_colour_cli_outputs(tmp_path):
     assert set(np.unique(pts["ink"])) <= {0, 1, 2, 3} and list(pts["inks"]) == [h for _, h in C.CMYK]
     assert len(np.unique(pts["id"])) == len(pts["id"])
     assert sum(len(list(g)) for g in layers) == len(pts["xy"])
+    parts = C.split_points(pts)  # back to one point set per ink, each with its own ids
+    assert [len(p["id"]) for p in parts] == [len(list(g)) for g in layers]
+    assert all(len(np.unique(p["id"])) == len(p["id"]) and p["id"].min() >= 0 for p in parts)
     assert (tmp_path / "o.config.toml").read_text().count("[colour]") == 1
 
 
