@@ -193,9 +193,10 @@ class PaletteTable:
         self.absorb = 1.0 - srgb_to_linear(np.asarray(inks, np.float64))
         self.cost, self.iterations = float(ink_cost), int(iterations)
         k = len(self.absorb)
-        self.table = np.zeros((64 ** 3, k), np.float32)
-        self.sens = np.zeros((64 ** 3, k, 3), np.float32)
-        self.known = np.zeros(64 ** 3, bool)
+        # the solved colours only (a picture has some 10^4 of the 2^18): their row, or -1
+        self.slot = np.full(64 ** 3, -1, np.int64)
+        self.table = np.zeros((0, k), np.float32)
+        self.sens = np.zeros((0, k, 3), np.float32)
         self.grid = srgb_to_linear(np.arange(64) / 63.0)
 
     def __call__(self, rgb) -> np.ndarray:
@@ -203,14 +204,16 @@ class PaletteTable:
         q = np.clip(np.round(c * 63), 0, 63).astype(np.int64)
         key = (q[:, 0] * 64 + q[:, 1]) * 64 + q[:, 2]
         uniq = np.unique(key)
-        new = uniq[~self.known[uniq]]
+        new = uniq[self.slot[uniq] < 0]
         if len(new):
             tq = self.grid[np.stack([new // 4096, (new // 64) % 64, new % 64], -1)]
-            self.table[new], self.sens[new] = _solve(tq, self.absorb, self.cost, self.iterations,
-                                                     sensitivity=True)
-            self.known[new] = True
+            a, da = _solve(tq, self.absorb, self.cost, self.iterations, sensitivity=True)
+            self.slot[new] = len(self.table) + np.arange(len(new))
+            self.table = np.concatenate([self.table, a.astype(np.float32)])
+            self.sens = np.concatenate([self.sens, da.astype(np.float32)])
+        row = self.slot[key]
         d = srgb_to_linear(np.clip(c, 0.0, 1.0)) - self.grid[q]
-        a = self.table[key] + np.einsum("nkc,nc->nk", self.sens[key], d.astype(np.float32))
+        a = self.table[row] + np.einsum("nkc,nc->nk", self.sens[row], d.astype(np.float32))
         h, w = np.shape(rgb)[:2]
         return np.ascontiguousarray(np.clip(a, 0.0, 1.0).T.reshape(-1, h, w), dtype=np.float32)
 

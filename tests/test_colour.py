@@ -236,3 +236,27 @@ def test_multiclass_relaxation_keeps_counts_and_moves_inks_apart():
     for ra, rb in zip(a.layers, b.layers):
         assert np.array_equal(np.sort(ra.id), np.sort(rb.id))
     assert overlap(b) < 0.7 * overlap(a), (overlap(a), overlap(b))
+
+
+def test_palette_table_does_not_depend_on_what_it_saw_before(rng):
+    """A video's palette table keeps the colours it solved: a frame's coverages must not
+    depend on the frames before it (a resumed or shot-parallel render sees fewer), and
+    equal the still's separation; the first-order correction beats the bare 6-bit grid."""
+    import cv2
+
+    inks = C.parse_palette("#00ffff,#ff00ff,#ffff00,#000000")
+    a = cv2.GaussianBlur(rng.random((30, 40, 3)), (0, 0), 3)
+    b = cv2.GaussianBlur(rng.random((30, 40, 3)), (0, 0), 3)
+    seen = C.PaletteTable(inks)
+    seen(a)
+    assert np.array_equal(seen(b), C.PaletteTable(inks)(b))
+    assert np.array_equal(seen(b), C.separate(b, inks))
+    # exact colours the inks can make: the corrected table reproduces them closely
+    cov = rng.random((4, 30, 40)) * 0.8
+    cov[3] *= 0.2
+    rgb = C.linear_to_srgb(C.reflectance(cov, inks))
+    table = C.PaletteTable(inks, ink_cost=0.0)
+    err = np.abs(C.linear_to_srgb(C.reflectance(table(rgb), inks)) - rgb)
+    table.sens[:] = 0.0  # the bare grid: up to half a 6-bit step off
+    bare = np.abs(C.linear_to_srgb(C.reflectance(table(rgb), inks)) - rgb)
+    assert err.max() < 0.01 and err.mean() < 0.001 and bare.mean() > 0.002, (err.mean(), bare.mean())
