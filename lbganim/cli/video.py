@@ -30,6 +30,9 @@ def add_parser(sub):
     C.add_group(p, P.StippleParams)
     C.add_group(p, P.DensityParams)
     C.add_group(p, P.RenderParams)
+    from ..colour import ColourParams
+
+    C.add_group(p, ColourParams, skip=("multiclass",))
     batch.add_args(p)
     p.set_defaults(run=run)
 
@@ -49,7 +52,27 @@ MAX_FRAMES = 2**31 - 1
 
 
 def resolve_groups(args):
-    return C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+    """(AnimateParams, StippleParams, DensityParams, RenderParams[, ColourParams]): the
+    colour group only for colour inks, so black renders keep their configs."""
+    groups = C.resolve(args, P.AnimateParams, P.StippleParams, P.DensityParams, P.RenderParams)
+    cp = resolve_colour(args)
+    return groups + [cp] if cp.is_colour else groups
+
+
+def resolve_colour(args):
+    """The colour inks of a render (ColourParams; ``is_colour`` False for black ink)."""
+    from ..colour import ColourParams
+
+    (cp,) = C.resolve(args, ColourParams)
+    if cp.is_colour and cp.multiclass:
+        raise LbganimError("multiclass relaxation is for still images (lbganim image): a colour "
+                           "video keeps every ink's dots on the flow")
+    return cp
+
+
+def layers(groups) -> int:
+    """How many inks a render's groups stipple (1: black)."""
+    return len(groups[4].inks()) if len(groups) > 4 else 1
 
 
 def config_text(args, input, fps, groups) -> str:
@@ -60,11 +83,10 @@ def config_text(args, input, fps, groups) -> str:
 
 
 def run(args) -> int:
-    from ..animate import Animator
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source, parse_resize
-    from ..pipeline import parse_outputs, print_summary, render_animation
+    from ..pipeline import make_animator, parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
     outputs = parse_outputs(args.output)
@@ -76,15 +98,20 @@ def run(args) -> int:
         raise LbganimError(f"--start must be in 0..{MAX_FRAMES} (got {args.start})")
     if args.fps is not None:
         check_fps(args.fps, "--fps")
+    cp = resolve_colour(args)
     if batch.wanted(args):  # several inputs, --workers or --scheduler
         return batch.run(args, sys.modules[__name__])
-    ap, sp, dp, rp = resolve_groups(args)
+    groups = resolve_groups(args)
+    ap, sp, dp, rp = groups[:4]
+    if cp.is_colour and dp.invert:
+        raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
     source = open_source(args.input[0], start=args.start, frames=args.frames,
                          resize=parse_resize(args.resize))
     try:
         files = getattr(source, "files", None) or [args.input[0]]
         C.check_animation_run(outputs, args.points_dir, source.n_frames,
-                              [*files, sp.size_map, args.config], sp, rp, source.size, args.input[0])
+                              [*files, sp.size_map, args.config], sp, rp, source.size, args.input[0],
+                              layers=layers(groups))
     except BaseException:
         source.close()
         raise
@@ -95,11 +122,13 @@ def run(args) -> int:
         source.close()
         raise
     fps = args.fps or source.fps
-    config = config_text(args, args.input[0], fps, (ap, sp, dp, rp))
+    config = config_text(args, args.input[0], fps, groups)
+    animator = make_animator(groups, flow)
     warmup()
     with source:
+        frames = _warn_gamut(source, animator) if cp.is_colour else source
         stats = render_animation(
-            source, Animator(sp, dp, ap, flow), outputs, fps=fps, size=source.size,
+            frames, animator, outputs, fps=fps, size=source.size,
             points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
             total=source.n_frames, progress=C.show_progress(args))
         if source.truncated:
@@ -112,3 +141,20 @@ def run(args) -> int:
         print("time per stage (s/frame): " + ", ".join(
             f"{k} {v / max(stats.frames, 1):.3f}" for k, v in stats.timings.items()), file=sys.stderr)
     return 0
+
+
+def _warn_gamut(source, animator):
+    """The source's frames, after a warning if the inks cannot reproduce the first one."""
+    import itertools
+
+    from ..colour import gamut_warning
+
+    frames = iter(source)
+    try:
+        first = next(frames)
+    except StopIteration:
+        return iter(())
+    msg = gamut_warning(first[1], animator.cp, animator.table)
+    if msg:
+        C.warn(f"{msg} (first frame)")
+    return itertools.chain([first], frames)
