@@ -150,7 +150,7 @@ class _Ahead:
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
                      label="frames", first=0, on_frame=None, prefetch: int = PREFETCH,
-                     density_out=None) -> RenderStats:
+                     density_out=None, before_write=None) -> RenderStats:
     """Stipple ``frames`` and write every output.
 
     Parameters
@@ -168,64 +168,21 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         writes its frames' points files and sequence files from there (with ``resume``,
         continuing after its own finished frames); its video outputs hold its frames only.
     on_frame : called with each finished frame's number (progress across processes).
+    before_write : called with each stippled frame's number before its files are written
+        (a shot task checks there that its render still wants it; it raises if not).
     prefetch : frames prepared ahead on a worker thread (0: in turn, on this thread).
     density_out : a PNG sequence pattern (``dir/%06d.png``): each frame's density as a grey
         image (black = full ink), the picture the dots are fitted to.
     """
-    from .io.sinks import BackgroundSink, open_sink
     from .params import RenderParams
 
     rp = render or RenderParams()
     w, h = size
-    dens = None
-    if density_out is not None:
-        dens = parse_outputs([density_out])[0]
-        if dens.kind != "png":
-            raise LbganimError(f"--density-out {density_out}: give a PNG sequence "
-                               f"(dir/%06d.png, dir/{{frame:06d}}.png or a directory ending in /)")
+    dens = _density_output(density_out)
     pdir = Path(points_dir) if points_dir else None
-    done = 0
-    if resume:
-        if pdir is None:
-            raise LbganimError("--resume needs --points-dir (the finished frames live there)")
-        done = first + finished_frames(pdir, first)
-        saved = pdir / "config.toml"
-        if config_text is not None and done and not saved.exists():
-            raise LbganimError(f"cannot resume: {pdir} holds no config.toml, so its frames may "
-                               "come from other parameters (start again without --resume)")
-        if config_text is not None and saved.exists() and saved.read_text() != config_text:
-            raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
-        from .io.atomic import remove_leftovers
-
-        # what a killed run (SIGKILL, power loss) left half-written: the config, the videos
-        # and the frames it was writing (its points file or sequence frames are those of
-        # frame `done`, or of `done - 1` when it died after the points file), and nothing of
-        # another run's (a parallel render's other shots write into the same folders)
-        last = [k for k in (done - 1, done) if k >= first]
-        remove_leftovers([pdir / "config.toml"] + [pdir / POINTS_NAME.format(k) for k in last]
-                         + [p for o in outputs
-                            for p in ([o.path, sidecar(o.path)] if o.kind == "video"
-                                      else [o.frame_path(k) for k in last])])
-    if pdir is not None:
-        pdir.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            # a new render replaces an older one's points files, longer ones included,
-            # so the directory never mixes two renders
-            for old in pdir.glob("frame_*.npz"):
-                old.unlink()
-        if config_text is not None:
-            write_text(pdir / "config.toml", config_text)
-    for o in outputs:
-        if o.kind == "video" and config_text is not None:
-            p = Path(o.path)
-            write_text(sidecar(p), config_text)
-
-    sinks = [BackgroundSink(open_sink(o.path, fps=fps, size=(int(round(w * rp.scale)),
-                                                             int(round(h * rp.scale))),
-                                      **(ENCODER if Path(o.path).suffix.lower() != ".gif" else {})))
-             for o in outputs if o.kind == "video"]
-    seqs = [o for o in outputs if o.kind != "video"]
-    draw_raster, draw_svg = drawing(animator)
+    done = _resume_point(pdir, outputs, first, config_text) if resume else 0
+    _start_files(pdir, outputs, resume, config_text)
+    writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
     stats = RenderStats()
     bar = None
     if progress:
@@ -249,60 +206,43 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             # decoding or fractal, density, flow (with prefetch: the wait for them)
             stats.add({"source": time.perf_counter() - t0})
             n = first + stats.frames + stats.resumed
-            if dens is not None:
-                path = dens.frame_path(n)
-                if not (n < done and path.exists()):
-                    # black = full ink: 1 - density, quantised
-                    _write_png(path, np.rint((1.0 - frame.rho) * 255.0).astype(np.uint8))
+            if dens is not None and not (n < done and dens.frame_path(n).exists()):
+                # black = full ink: 1 - density, quantised
+                _write_png(dens.frame_path(n), np.rint((1.0 - frame.rho) * 255.0).astype(np.uint8))
             if n < done:
                 # finished by an earlier run: re-encode from its points file
-                pts = load_points(pdir / POINTS_NAME.format(n))
+                dots = load_points(pdir / POINTS_NAME.format(n))
                 if n == done - 1:
-                    animator.restore(pts, frame.grey_u8, w, h)
-                xy, diameter, ids = pts["xy"], pts["diameter"], pts["id"]
-                ink = pts.get("ink")
+                    animator.restore(dots, frame.grey_u8, w, h)
                 stats.resumed += 1
                 cut = False
             else:
                 fr = animator.frame(index, prepared=frame)
                 res = fr.result
-                xy, diameter, ids = res.xy, res.diameter, res.id
-                ink = getattr(res, "ink", None)
+                dots = dict(xy=res.xy, diameter=res.diameter, id=res.id, ink=getattr(res, "ink", None))
                 stats.frames += 1
                 stats.cuts += int(fr.cut)
                 stats.add(fr.timings)
                 cut = fr.cut
+                if before_write is not None:
+                    before_write(n)
                 if pdir is not None:
-                    save_points(pdir / POINTS_NAME.format(n), xy, diameter, ids, w, h, frame=n,
-                                **animator.state())
+                    save_points(pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
+                                w, h, frame=n, **animator.state())
             t0 = time.perf_counter()
-            stats.points.append(len(xy))
-            if sinks or any(o.kind == "png" for o in seqs):
-                img = draw_raster(xy, diameter, ink, w, h, scale=rp.scale, dot_scale=rp.dot_scale)
-                for s in sinks:
-                    s.write(img)
-            for o in seqs:
-                path = o.frame_path(n)
-                if o.kind == "png":
-                    if not (n < done and path.exists()):
-                        _write_png(path, img)
-                else:
-                    if not (n < done and path.exists()):
-                        write_text(path, draw_svg(xy, diameter, ink, w, h, dot_scale=rp.dot_scale,
-                                                  title=f"lbganim frame {n}"))
+            stats.points.append(len(dots["xy"]))
+            writer.write(n, dots)
             stats.add({"render+encode": time.perf_counter() - t0})
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix_str(f"dots {len(xy)}" + ("  cut" if cut else ""))
+                bar.set_postfix_str(f"dots {len(dots['xy'])}" + ("  cut" if cut else ""))
             if on_frame is not None:
                 on_frame(n)
-        for s in sinks:
-            t0 = time.perf_counter()
-            s.close()
-            stats.add({"render+encode": time.perf_counter() - t0})
+        t0 = time.perf_counter()
+        writer.close()
+        stats.add({"render+encode": time.perf_counter() - t0})
     except BaseException:
-        for s in sinks:
-            s.abort()
+        writer.abort()
         raise
     finally:
         if ahead is not None:
@@ -313,6 +253,114 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     if stats.frames + stats.resumed == 0:
         raise LbganimError("the source gave no frames")
     return stats
+
+
+def _density_output(density_out) -> Output | None:
+    """The --density-out PNG sequence, checked before any work."""
+    if density_out is None:
+        return None
+    dens = parse_outputs([density_out])[0]
+    if dens.kind != "png":
+        raise LbganimError(f"--density-out {density_out}: give a PNG sequence "
+                           f"(dir/%06d.png, dir/{{frame:06d}}.png or a directory ending in /)")
+    return dens
+
+
+def _resume_point(pdir: Path | None, outputs, first: int, config_text) -> int:
+    """The first frame a resumed render must stipple (the earlier ones are in ``pdir``),
+    after removing what a killed run left half-written."""
+    if pdir is None:
+        raise LbganimError("--resume needs --points-dir (the finished frames live there)")
+    done = first + finished_frames(pdir, first)
+    saved = pdir / "config.toml"
+    if config_text is not None and done and not saved.exists():
+        raise LbganimError(f"cannot resume: {pdir} holds no config.toml, so its frames may "
+                           "come from other parameters (start again without --resume)")
+    if config_text is not None and saved.exists() and saved.read_text() != config_text:
+        raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
+    from .io.atomic import remove_leftovers
+
+    # what a killed run (SIGKILL, power loss) left half-written: the config, the videos
+    # and the frames it was writing (its points file or sequence frames are those of
+    # frame `done`, or of `done - 1` when it died after the points file), and nothing of
+    # another run's (a parallel render's other shots write into the same folders)
+    last = [k for k in (done - 1, done) if k >= first]
+    remove_leftovers([pdir / "config.toml"] + [pdir / POINTS_NAME.format(k) for k in last]
+                     + [p for o in outputs
+                        for p in ([o.path, sidecar(o.path)] if o.kind == "video"
+                                  else [o.frame_path(k) for k in last])])
+    return done
+
+
+def _start_files(pdir: Path | None, outputs, resume: bool, config_text) -> None:
+    """The points folder (a new render empties it, so it never mixes two renders) and the
+    configs saved beside the points and the videos."""
+    if pdir is not None:
+        pdir.mkdir(parents=True, exist_ok=True)
+        if not resume:
+            for old in pdir.glob("frame_*.npz"):
+                old.unlink()
+        if config_text is not None:
+            write_text(pdir / "config.toml", config_text)
+    for o in outputs:
+        if o.kind == "video" and config_text is not None:
+            write_text(sidecar(o.path), config_text)
+
+
+class FrameWriter:
+    """Every output of an animation, fed one frame's dots at a time: video sinks (encoded
+    on a background thread), PNG and SVG sequences, drawn in black or a colour animator's
+    inks (:func:`drawing`).
+
+    ``done``: frames before it come from an earlier run's points files, and sequence files
+    it already wrote are kept.
+    """
+
+    def __init__(self, outputs, animator, *, fps, size, render, done: int = 0):
+        from .io.sinks import BackgroundSink, open_sink
+
+        self.w, self.h = size
+        self.rp = render
+        self.done = done
+        self.draw_raster, self.draw_svg = drawing(animator)
+        scaled = (int(round(self.w * render.scale)), int(round(self.h * render.scale)))
+        self.sinks = []
+        try:
+            for o in outputs:
+                if o.kind == "video":
+                    opts = ENCODER if Path(o.path).suffix.lower() != ".gif" else {}
+                    self.sinks.append(BackgroundSink(open_sink(o.path, fps=fps, size=scaled, **opts)))
+        except BaseException:
+            self.abort()
+            raise
+        self.seqs = [o for o in outputs if o.kind != "video"]
+
+    def write(self, n: int, dots) -> None:
+        """Frame ``n``'s dots (a points-file mapping: ``xy``, ``diameter``, ``ink`` optional)."""
+        xy, diameter, ink = dots["xy"], dots["diameter"], dots.get("ink")
+        img = None
+        if self.sinks or any(o.kind == "png" for o in self.seqs):
+            img = self.draw_raster(xy, diameter, ink, self.w, self.h, scale=self.rp.scale,
+                                   dot_scale=self.rp.dot_scale)
+            for s in self.sinks:
+                s.write(img)
+        for o in self.seqs:
+            path = o.frame_path(n)
+            if n < self.done and path.exists():
+                continue
+            if o.kind == "png":
+                _write_png(path, img)
+            else:
+                write_text(path, self.draw_svg(xy, diameter, ink, self.w, self.h,
+                                               dot_scale=self.rp.dot_scale, title=f"lbganim frame {n}"))
+
+    def close(self) -> None:
+        for s in self.sinks:
+            s.close()
+
+    def abort(self) -> None:
+        for s in self.sinks:
+            s.abort()
 
 
 def make_animator(groups, flow):
