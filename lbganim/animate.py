@@ -338,13 +338,8 @@ class Animator:
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
     """Where a frame's iterations changed something: dots born or moved by more than
     ``threshold`` (final positions) and dots removed (their start positions)."""
-    order = np.argsort(ids0, kind="stable")
-    sid = ids0[order]
-    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
-    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
-    moved = ~found
-    if found.any():
-        d = xy1[found] - xy0[order][pos[found]]
-        moved[found] = np.hypot(d[:, 0], d[:, 1]) > threshold
-    dead = ~np.isin(ids0, ids1)
-    return np.concatenate([xy1[moved], xy0[dead]])
+    from .kernels.frame import unsettled
+
+    return unsettled(np.ascontiguousarray(xy0, np.float64), np.ascontiguousarray(ids0, np.int64),
+                     np.ascontiguousarray(xy1, np.float64), np.ascontiguousarray(ids1, np.int64),
+                     float(threshold))

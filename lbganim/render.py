@@ -26,14 +26,15 @@ def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarr
     """
     w = max(int(round(width * scale)), 1)
     h = max(int(round(height * scale)), 1)
-    out = np.ones((h, w), np.float32)
     xy = np.ascontiguousarray(np.asarray(xy, np.float64) * scale)
     radius = np.ascontiguousarray(np.asarray(diameter, np.float64) * (0.5 * scale * dot_scale))
-    if len(xy):
-        start = np.empty((h + K.BAND - 1) // K.BAND + 1, np.int64)
-        order = K.band_index(xy, radius, start)
-        K.splat(xy, radius, start, order, out)
-    return (out * 255.0 + 0.5).astype(np.uint8)
+    if not len(xy):
+        return np.full((h, w), 255, np.uint8)
+    start = np.empty((h + K.BAND - 1) // K.BAND + 1, np.int64)
+    order = K.band_index(xy, radius, start)
+    out = np.empty((h, w), np.uint8)
+    K.draw(xy, radius, start, order, out)  # splat's pixels, drawn and converted per band
+    return out
 
 
 def svg(xy, diameter, width, height, *, dot_scale=1.0, title="lbganim stipple") -> str:

@@ -17,6 +17,7 @@ import numpy as np
 
 from .density import check_density
 from .errors import LbganimError
+from .kernels import frame as F
 from .kernels import lbg as K
 from .kernels import voronoi as V
 from .params import StippleParams
@@ -294,7 +295,7 @@ class Stippler:
         ids = np.asarray(ids, dtype=np.int64)
         if ids.shape != (len(xy),):
             raise LbganimError("ids must have one entry per point")
-        if len(np.unique(ids)) != len(ids):
+        if not F.ids_unique(ids):
             raise LbganimError("point ids must be unique")
         self.xy = np.ascontiguousarray(xy[keep])
         self.ids = np.ascontiguousarray(ids[keep])
