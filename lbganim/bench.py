@@ -1,6 +1,6 @@
 """Benchmarks of the stippler, run by ``lbganim bench`` (``make bench``).
 
-Four measurements, printed as plain-text tables:
+Five measurements, printed as plain-text tables:
 
 1. One LBG iteration (cell statistics + split/keep/remove step) at 1200x1000 with about
    15k points from a converged set (the paper's section 4 figure: about 8 iterations per
@@ -13,6 +13,9 @@ Four measurements, printed as plain-text tables:
 4. The first iteration in a fresh process, with the kernels compiled from scratch
    (an empty ``NUMBA_CACHE_DIR``) and loaded from that cache (the same folder again),
    timed from process start. Target: cached < 2 s.
+5. A 1411x1411 photograph (the sample upscaled) with 3 px dots (~190k dots) from one
+   point: the stippler in-process and ``lbganim image`` as a whole process. Target:
+   <= 2.5 s whole process.
 
 Timings on a shared machine are noisy: every figure is a median, and the spread
 (min-max) and the CPU time (all threads together) are printed beside it.
@@ -267,6 +270,67 @@ def bench_first_call(threads, out):
     return rows
 
 
+#: the large still of the issue: side in pixels and dot diameter (about 190k dots)
+LARGE_SIDE, LARGE_DOT = 1411, 3.0
+TARGET_LARGE_S = 2.5
+
+
+def large_photo(path) -> None:
+    """The sample photograph centre-cropped to a square and upscaled (cubic) to
+    LARGE_SIDE x LARGE_SIDE, written as an 8-bit grey PNG."""
+    import cv2
+
+    from . import density as D
+    from .image import sample
+    from .io.sinks import write_png
+
+    g = D.to_grey(D.read_image(sample()))
+    h, w = g.shape
+    s = min(h, w)
+    g = g[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
+    g = cv2.resize(np.ascontiguousarray(g), (LARGE_SIDE, LARGE_SIDE), interpolation=cv2.INTER_CUBIC)
+    write_png(path, np.clip(g * 255.0 + 0.5, 0, 255).astype(np.uint8))
+
+
+def bench_large(repeats: int, out):
+    """The 1411x1411 photograph with 3 px dots from one point: the stippler in this
+    process (median of ``repeats``, CPU time beside) and ``lbganim image`` in a fresh
+    process from start-up to the written points file."""
+    from .density import load_density
+    from .params import DensityParams, StippleParams
+    from .stipple import Stippler
+
+    with tempfile.TemporaryDirectory(prefix="lbganim-bench-large-") as tmp:
+        photo = os.path.join(tmp, "photo.png")
+        large_photo(photo)
+        rho = load_density(photo, DensityParams())
+        p = StippleParams(size=LARGE_DOT)
+        times, cpu, res = [], [], None
+        for _ in range(repeats):
+            c = time.process_time()
+            t = time.perf_counter()
+            res = Stippler(rho, p).run()
+            times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
+        tm = Timing(times, cpu)
+        t = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "lbganim", "image", photo, "--size", f"{LARGE_DOT:g}",
+                               "-o", os.path.join(tmp, "out.npz"), "-q", "--no-config-file"],
+                              capture_output=True, text=True, timeout=3600)
+        whole = time.perf_counter() - t
+    err = float(np.sqrt(np.mean((res.mass_ratio - 1.0) ** 2)))
+    ok = "ok" if proc.returncode == 0 and whole <= TARGET_LARGE_S else "above target"
+    out(f"5. {LARGE_SIDE}x{LARGE_SIDE} photograph (the sample, upscaled), {LARGE_DOT:g} px dots, "
+        f"from one point:")
+    out(f"   {'stippler s':>10s} {'cpu s':>7s} {'iterations':>11s} {'points':>7s} "
+        f"{'mean mass/ink':>14s} {'rms mass/ink-1':>15s} {'whole process s':>16s}")
+    out(f"   {tm.median:10.2f} {tm.cpu_median:7.2f} {len(res.history):>11d} {len(res):>7d} "
+        f"{float(np.mean(res.mass_ratio)):>14.4f} {err:>15.4f} "
+        f"{whole if proc.returncode == 0 else float('nan'):>16.2f}   target <= {TARGET_LARGE_S:g} s "
+        f"whole process: {ok}")
+    return tm, whole
+
+
 # -- driver ------------------------------------------------------------------------------------
 def machine_lines(threads_set) -> list[str]:
     import numba
@@ -320,6 +384,8 @@ def run(*, quick: bool = False, threads: int | None = None, first_call: bool = T
     if first_call:
         figures["first_call"] = bench_first_call(threads, out)
         out("")
+    figures["large"] = bench_large(1 if quick else 3, out)
+    out("")
     out(f"total bench time {time.perf_counter() - t_start:.1f} s")
     return figures
 

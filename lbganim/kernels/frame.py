@@ -1,5 +1,4 @@
-"""Bookkeeping kernels of an animation frame: id checks and matching, the active grid's
-coarse averages and marks.
+"""Bookkeeping kernels of an animation frame: id checks and matching.
 
 Each of these ran as a chain of NumPy calls once per frame (a hash-based ``np.unique``
 of 20k ids alone took 3.5 ms, as long as the cell statistics of 2,000 cells); here each
