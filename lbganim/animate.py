@@ -278,6 +278,7 @@ class Animator:
             st.last_diameter = np.asarray(prev.diameter, np.float64)[keep]
             st.last_ratio = np.asarray(prev.mass_ratio, np.float64)[keep]
             st.active = self.grid.active_points(cells, st.xy)
+            st.freeze = ap.freeze_threshold * self.grid.spacing
         start_xy, start_ids = st.xy, st.ids
         n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
         lo, hi = ap.frame_lower, ap.frame_upper

@@ -236,6 +236,11 @@ class AnimateParams(ParamGroup):
                                         "of a converged still moves dots less than 0.07)")
     active_grow: float = option(1.5, lo=0.0, hi=20.0,
                                 help="the active set grows by this many dot spacings (the neighbours)")
+    freeze_threshold: float = option(0.02, lo=0.0, hi=1.0,
+                                     help="an active cell whose dot moved less than this many dot spacings "
+                                          "in a frame iteration, kept its dot and has no neighbour that moved "
+                                          "more, is not computed again in that frame (0: every active cell "
+                                          "every iteration)")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
     scene_cut: float = option(0.04, gt=0.0, hi=1.0,

@@ -230,6 +230,11 @@ class Stippler:
         # an animation frame may step only some cells (True) while the others keep their
         # points exactly; None: all. Maintained by step(); needs last_diameter/last_ratio.
         self.active = None
+        # with an active set: a cell whose point moved less than this (pixels) in an
+        # iteration, kept its point and has no neighbour that changed more leaves the
+        # active set (0: active cells stay active), see _step_active
+        self.freeze = 0.0
+        self._pool = None  # the active set and its output so far (settled cells included)
         self.cells_computed = 0  # cell statistics computed so far (all or active cells)
         self.set_density(density, size_map=size_map)
 
@@ -301,6 +306,7 @@ class Stippler:
         self.ids = np.ascontiguousarray(ids[keep])
         self.last_diameter = None
         self.active = None
+        self._pool = None
         floor = int(ids.max()) + 1 if len(ids) else 0
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
@@ -438,10 +444,15 @@ class Stippler:
         """One iteration over the active cells only: the others keep their points, ids,
         sizes and mass ratios exactly, and their cells are not computed. The new set
         lists the inactive points first (in their order), then the active cells'
-        output, all of it active."""
+        output, all of it active unless ``self.freeze`` retires the settled cells."""
         act = self.active
         if len(act) != len(self.xy) or self.last_diameter is None or len(self.last_diameter) != len(act):
             raise LbganimError("an active set needs one flag and one known diameter per point")
+        pool = self._pool if self._pool is not None and len(self._pool) == len(act) else act
+        if balance_to is not None:
+            # a balancing iteration sees every cell of the set it began with, the settled
+            # ones too: the count is balanced against the tone of the whole set
+            act = self.active = pool
         idx = np.flatnonzero(act)
         rest = np.flatnonzero(~act)
         stats = self.compute_stats(sites=act)[idx]
@@ -460,9 +471,19 @@ class Stippler:
             removals = int((decision == K.REMOVE).sum())
             new_d = np.repeat(d, counts)
             new_r = np.repeat(stats[:, V.MASS] / target, counts)
+            still_active = np.ones(len(out_xy), bool)
+            if self.freeze > 0.0 and self._neighbours is not None:
+                # cells that barely moved, beside none that changed more, are done for
+                # this frame's iterations (but a balancing one): their next Lloyd step would
+                # be smaller still
+                moved = np.hypot(stats[:, V.CX] - self.xy[idx, 0], stats[:, V.CY] - self.xy[idx, 1])
+                changed = np.zeros(len(act), bool)
+                changed[idx] = (moved >= self.freeze) | (decision != K.KEEP)
+                still_active = np.repeat(F.near_changed(self._neighbours, idx, changed), counts)
         else:
             out_xy, out_ids = np.zeros((0, 2)), np.zeros(0, np.int64)
             new_d = new_r = np.zeros(0)
+            still_active = np.zeros(0, bool)
         self.step_counter += 1
         self.history.append(len(act), splits, removals, err, lower, upper)
         self.next_id += splits
@@ -486,7 +507,8 @@ class Stippler:
         self.ids = np.concatenate([self.ids[rest], out_ids])
         self.last_diameter = np.concatenate([self.last_diameter[rest], new_d])
         self.last_ratio = np.concatenate([self.last_ratio[rest], new_r])
-        self.active = np.concatenate([np.zeros(len(rest), bool), np.ones(len(out_xy), bool)])
+        self.active = np.concatenate([np.zeros(len(rest), bool), still_active])
+        self._pool = np.concatenate([pool[rest], np.ones(len(out_xy), bool)])
         self.stats = None
         return splits, removals, err
 

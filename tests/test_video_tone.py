@@ -177,7 +177,10 @@ def test_static_half_stays_exactly_and_work_follows_the_moving_half():
         moving = int((pa.xy[:, 0] >= W / 2).sum())
         near = int((pa.xy[:, 0] >= W / 2 - margin).sum())
         assert moving <= b.active <= near, (moving, b.active, near)
-        assert b.recomputed == pytest.approx(b.active / len(pa.xy), abs=0.06)
+        # every active cell in the frame's first iteration, then those not yet settled
+        # (freeze_threshold): at most the active share, at least its first iteration's part
+        share = b.active / len(pa.xy)
+        assert share / ap.frame_iterations - 0.01 <= b.recomputed <= share + 0.06, (b.recomputed, share)
     # the moving half keeps today's coherence: ids survive, dots sit where the flow puts them
     assert coherence(results, flow), coherence(results, flow)
 

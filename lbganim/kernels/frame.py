@@ -108,3 +108,24 @@ def unsettled(xy0, ids0, xy1, ids1, threshold):
             out[q, 1] = xy0[k, 1]
             q += 1
     return out
+
+
+@jit
+def near_changed(neighbours, idx, changed):
+    """Bool (K,): for the cells ``idx`` (int64 (K,)), whether the cell or one of its
+    Voronoi neighbours (``neighbours`` int32 (N, MAX_NEIGHBOURS), the layout of
+    ``lbganim.kernels.voronoi``) has ``changed`` (bool (N,)); unknown lists count as
+    changed."""
+    out = np.empty(idx.shape[0], np.bool_)
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        hit = changed[i] or neighbours[i, 0] < -1
+        m = 0
+        while not hit and m < neighbours.shape[1]:
+            j = neighbours[i, m]
+            if j < 0:
+                break
+            hit = changed[j]
+            m += 1
+        out[k] = hit
+    return out

@@ -1,0 +1,74 @@
+"""The frame loop's bookkeeping kernels against their NumPy forms, the raster kernel
+against the splat it replaces, and settled cells leaving a frame's iterations."""
+import numpy as np
+import pytest
+
+from lbganim.animate import AnimateParams
+from lbganim.kernels import frame as F
+from lbganim.kernels import render as KR
+from lbganim.render import raster
+
+from test_video_tone import half_moving_clip, ratio_to_still, rho_of, run
+
+
+def unsettled_numpy(xy0, ids0, xy1, ids1, threshold):
+    order = np.argsort(ids0, kind="stable")
+    sid = ids0[order]
+    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
+    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    moved = ~found
+    if found.any():
+        d = xy1[found] - xy0[order][pos[found]]
+        moved[found] = np.hypot(d[:, 0], d[:, 1]) > threshold
+    return np.concatenate([xy1[moved], xy0[~np.isin(ids0, ids1)]])
+
+
+@pytest.mark.parametrize("spread", [3, 10**12])  # dense id range, and one that needs a sort
+def test_unsettled_and_unique_ids_match_numpy(rng, spread):
+    for n in (0, 1, 2, 50, 400):
+        ids0 = rng.choice(max(spread * n, 4), n, replace=False).astype(np.int64) + 7
+        xy0 = rng.random((n, 2)) * 50
+        keep = rng.random(n) < 0.8
+        born = ids0.max(initial=0) + 1 + np.arange(5)
+        ids1 = np.concatenate([ids0[keep], born]).astype(np.int64)
+        xy1 = np.concatenate([xy0[keep] + rng.normal(0, 0.3, (int(keep.sum()), 2)), rng.random((5, 2))])
+        p = rng.permutation(len(ids1))
+        ids1, xy1 = ids1[p], xy1[p]
+        want = unsettled_numpy(xy0, ids0, xy1, ids1, 0.25)
+        assert np.array_equal(F.unsettled(xy0, ids0, xy1, ids1, 0.25), want)
+        assert F.ids_unique(ids0) and F.ids_unique(ids1)
+        if n > 1:
+            dup = ids1.copy()
+            dup[-1] = dup[0]
+            assert not F.ids_unique(dup)
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.0, 0.5])
+def test_raster_kernel_gives_the_splat_pixels(rng, scale):
+    w, h = 90, 61
+    xy = rng.random((700, 2)) * (w, h)
+    d = rng.uniform(0.1, 9.0, 700)
+    ow, oh = int(round(w * scale)), int(round(h * scale))
+    out = np.ones((oh, ow), np.float32)
+    r = d * 0.5 * scale
+    start = np.empty((oh + KR.BAND - 1) // KR.BAND + 1, np.int64)
+    order = KR.band_index(xy * scale, r, start)
+    KR.splat(np.ascontiguousarray(xy * scale), r, start, order, out)
+    assert np.array_equal(raster(xy, d, w, h, scale=scale), (out * 255.0 + 0.5).astype(np.uint8))
+
+
+def test_settled_cells_leave_the_frame_iterations():
+    frames, flow = half_moving_clip(n=5)
+    every = run(frames, flow, AnimateParams(freeze_threshold=0.0))
+    settled = run(frames, flow, AnimateParams())
+    for a, b, f in zip(every[1:], settled[1:], frames[1:]):
+        share = a.active / len(a.result.xy)
+        # without freezing every active cell is computed in every iteration
+        assert a.recomputed == pytest.approx(share, abs=0.02)
+        # settled cells drop out (on this small clip of a few hundred dots: 5-10 % fewer
+        # cells; 60 % of the cells' passes on a 1280x720 pan with 20k dots)
+        assert b.recomputed < a.recomputed - 0.01, (b.recomputed, a.recomputed, share)
+        # and the frame ends as close to its still's tone
+        rb, _ = ratio_to_still(b.result, rho_of(f))
+        ra, _ = ratio_to_still(a.result, rho_of(f))
+        assert rb <= 1.1 * ra + 0.05, (rb, ra)
