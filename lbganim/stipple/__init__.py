@@ -17,6 +17,7 @@ import numpy as np
 
 from ..density import check_density
 from ..errors import LbganimError
+from ..kernels import frame as F
 from ..kernels import lbg as K
 from ..kernels import voronoi as V
 from ..params import StippleParams
@@ -201,6 +202,11 @@ class Stippler:
         # an animation frame may step only some cells (True) while the others keep their
         # points exactly; None: all. Maintained by step(); needs last_diameter/last_ratio.
         self.active = None
+        # with an active set: a cell whose point moved less than this (pixels) in an
+        # iteration, kept its point and has no neighbour that changed more leaves the
+        # active set (0: active cells stay active), see _step_active
+        self.freeze = 0.0
+        self._pool = None  # the active set and its output so far (settled cells included)
         self.cells_computed = 0  # cell statistics computed so far (all or active cells)
         #: callables (stippler, stats, target) told of every iteration's cells and their
         #: dots' ink before the update (for measurements such as the paper's error curves)
@@ -256,14 +262,16 @@ class Stippler:
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
     def set_points(self, xy, ids=None, next_id=None, *, neighbours: NeighbourCache | None = None,
-                   diameter=None, mass_ratio=None, active=None):
+                   diameter=None, mass_ratio=None, active=None, freeze: float = 0.0):
         """Start from a given point set; ids default to 0..N-1.
 
         ``neighbours`` (from :meth:`neighbour_cache`, e.g. the previous frame's) speeds up
         the first statistics pass; points are matched to it by id. ``diameter`` and
         ``mass_ratio`` (one per point: the sizes an animation's previous frame gave them)
         let :meth:`step` work on the ``active`` points only (bool, one per point); the
-        others keep their points, sizes and ratios exactly.
+        others keep their points, sizes and ratios exactly. ``freeze`` (px, with an active
+        set): a cell whose dot moved less, kept its dot and has no neighbour that changed
+        more is not computed again until a balancing step.
         """
         xy = np.asarray(xy, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[1] != 2:
@@ -276,11 +284,13 @@ class Stippler:
         ids = np.asarray(ids, dtype=np.int64)
         if ids.shape != (len(xy),):
             raise LbganimError("ids must have one entry per point")
-        if len(np.unique(ids)) != len(ids):
+        if not F.ids_unique(ids):
             raise LbganimError("point ids must be unique")
         self.xy = np.ascontiguousarray(xy[keep])
         self.ids = np.ascontiguousarray(ids[keep])
         self.last_diameter = self.last_ratio = self.active = None
+        self._pool = None
+        self.freeze = 0.0
         if active is not None:
             if diameter is None or mass_ratio is None:
                 raise LbganimError("an active set needs the points' diameters and mass ratios")
@@ -289,6 +299,7 @@ class Stippler:
                 raise LbganimError("diameters, mass ratios and active flags need one entry per point")
             self.last_diameter, self.last_ratio = (np.asarray(a, np.float64)[keep] for a in known[:2])
             self.active = known[2].astype(bool)[keep]
+            self.freeze = float(freeze)
         floor = int(ids.max()) + 1 if len(ids) else 0
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
@@ -437,10 +448,15 @@ class Stippler:
         """One iteration over the active cells only: the others keep their points, ids,
         sizes and mass ratios exactly, and their cells are not computed. The new set
         lists the inactive points first (in their order), then the active cells'
-        output, all of it active."""
+        output, all of it active unless ``self.freeze`` retires the settled cells."""
         act = self.active
         if len(act) != len(self.xy) or self.last_diameter is None or len(self.last_diameter) != len(act):
             raise LbganimError("an active set needs one flag and one known diameter per point")
+        pool = self._pool if self._pool is not None and len(self._pool) == len(act) else act
+        if balance_to is not None:
+            # a balancing iteration sees every cell of the set it began with, the settled
+            # ones too: the count is balanced against the tone of the whole set
+            act = self.active = pool
         idx = np.flatnonzero(act)
         rest = np.flatnonzero(~act)
         stats = self.compute_stats(sites=act)[idx]
@@ -461,9 +477,19 @@ class Stippler:
             removals = int((decision == K.REMOVE).sum())
             new_d = np.repeat(d, counts)
             new_r = np.repeat(stats[:, V.MASS] / target, counts)
+            still_active = np.ones(len(out_xy), bool)
+            if self.freeze > 0.0 and self._neighbours is not None:
+                # cells that barely moved, beside none that changed more, are done for
+                # this frame's iterations (but a balancing one): their next Lloyd step would
+                # be smaller still
+                moved = np.hypot(stats[:, V.CX] - self.xy[idx, 0], stats[:, V.CY] - self.xy[idx, 1])
+                changed = np.zeros(len(act), bool)
+                changed[idx] = (moved >= self.freeze) | (decision != K.KEEP)
+                still_active = np.repeat(F.near_changed(self._neighbours, idx, changed), counts)
         else:
             out_xy, out_ids = np.zeros((0, 2)), np.zeros(0, np.int64)
             new_d = new_r = np.zeros(0)
+            still_active = np.zeros(0, bool)
         self.step_counter += 1
         self.history.append(len(act), splits, removals, err, lower, upper)
         self.next_id += splits
@@ -487,7 +513,8 @@ class Stippler:
         self.ids = np.concatenate([self.ids[rest], out_ids])
         self.last_diameter = np.concatenate([self.last_diameter[rest], new_d])
         self.last_ratio = np.concatenate([self.last_ratio[rest], new_r])
-        self.active = np.concatenate([np.zeros(len(rest), bool), np.ones(len(out_xy), bool)])
+        self.active = np.concatenate([np.zeros(len(rest), bool), still_active])
+        self._pool = np.concatenate([pool[rest], np.ones(len(out_xy), bool)])
         self.stats = None
         return splits, removals, err
 
