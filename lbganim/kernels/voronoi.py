@@ -211,6 +211,57 @@ def _domain(poly, width, height):
     return 4
 
 
+@jit(inline="always")
+def _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh):
+    """Squared nearest possible distance from (x, y) of a site in ring ``k`` of buckets
+    around bucket (bx, by); infinite when the ring lies wholly outside the grid."""
+    dmin = np.inf
+    if bx - k >= 0:
+        dmin = min(dmin, x - (bx - k + 1) * bucket_size)
+    if bx + k < gw:
+        dmin = min(dmin, (bx + k) * bucket_size - x)
+    if by - k >= 0:
+        dmin = min(dmin, y - (by - k + 1) * bucket_size)
+    if by + k < gh:
+        dmin = min(dmin, (by + k) * bucket_size - y)
+    return dmin * dmin
+
+
+@jit(inline="always")
+def _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order, skip, n_skip,
+              poly, cur, nv, r2):
+    """Cut site i's polygon by every site of ring ``k`` of buckets (around its bucket
+    (bx, by)) within twice the security radius, except i and ``skip[:n_skip]`` (cut
+    already); stops when the polygon is empty. Returns (nv, buffer, r2)."""
+    for gy in range(by - k, by + k + 1):
+        if gy < 0 or gy >= gh:
+            continue
+        step = 1 if (gy == by - k or gy == by + k) else 2 * k
+        # nearest possible distance of this row of buckets, in y
+        ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
+        gx = bx - k
+        while gx <= bx + k:
+            ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
+            if gx >= 0 and gx < gw and ex * ex + ey * ey < 4.0 * r2:
+                b = gy * gw + gx
+                for s in range(start[b], start[b + 1]):
+                    j = order[s]
+                    # the cheap rejection first: most sites this far out miss the cell
+                    if j == i or (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
+                        continue
+                    seen = False
+                    for c in range(n_skip):
+                        if skip[c] == j:
+                            seen = True
+                            break
+                    if not seen:
+                        nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
+                        if nv == 0:
+                            return 0, cur, r2
+            gx += step
+    return nv, cur, r2
+
+
 @jit
 def _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly, cand_j, cand_d):
     """Site i's cell polygon from nothing, by the ring search; returns (nv, buffer)."""
@@ -249,42 +300,11 @@ def _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly, cand_
         if nv == 0 or cand_d[k] >= 4.0 * r2:
             break
         nv, cur, r2 = _cut(i, cand_j[k], xy, x, y, poly, cur, nv, r2)
-    kmax = max(gw, gh)
-    for k in range(2, kmax + 1):
-        if nv == 0:
+    for k in range(2, max(gw, gh) + 1):
+        if nv == 0 or _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh) >= 4.0 * r2:
             break
-        # nearest possible distance of any site in ring k; sides past the grid hold none
-        dmin = np.inf
-        if bx - k >= 0:
-            dmin = min(dmin, x - (bx - k + 1) * bucket_size)
-        if bx + k < gw:
-            dmin = min(dmin, (bx + k) * bucket_size - x)
-        if by - k >= 0:
-            dmin = min(dmin, y - (by - k + 1) * bucket_size)
-        if by + k < gh:
-            dmin = min(dmin, (by + k) * bucket_size - y)
-        if dmin == np.inf or dmin * dmin >= 4.0 * r2:
-            break
-        for gy in range(by - k, by + k + 1):
-            if gy < 0 or gy >= gh:
-                continue
-            step = 1 if (gy == by - k or gy == by + k) else 2 * k
-            gx = bx - k
-            # nearest possible distance of this row of buckets, in y
-            ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
-            while gx <= bx + k and nv > 0:
-                ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
-                if gx >= 0 and gx < gw and ex * ex + ey * ey < 4.0 * r2:
-                    b = gy * gw + gx
-                    for s in range(start[b], start[b + 1]):
-                        j = order[s]
-                        # the cheap rejection first: most sites this far out miss the cell
-                        if (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
-                            continue
-                        nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
-                        if nv == 0:
-                            break
-                gx += step
+        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order,
+                                cand_j, 0, poly, cur, nv, r2)
     return nv, cur
 
 
@@ -314,42 +334,12 @@ def _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order, cand
     bx = min(max(int(x / bucket_size), 0), gw - 1)
     by = min(max(int(y / bucket_size), 0), gh - 1)
     for k in range(max(gw, gh) + 1):
-        if k > 0:
-            dmin = np.inf
-            if bx - k >= 0:
-                dmin = min(dmin, x - (bx - k + 1) * bucket_size)
-            if bx + k < gw:
-                dmin = min(dmin, (bx + k) * bucket_size - x)
-            if by - k >= 0:
-                dmin = min(dmin, y - (by - k + 1) * bucket_size)
-            if by + k < gh:
-                dmin = min(dmin, (by + k) * bucket_size - y)
-            if dmin == np.inf or dmin * dmin >= 4.0 * r2:
-                break
-        for gy in range(by - k, by + k + 1):
-            if gy < 0 or gy >= gh:
-                continue
-            step = 1 if (gy == by - k or gy == by + k) else 2 * k
-            ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
-            gx = bx - k
-            while gx <= bx + k:
-                ex = max(gx * bucket_size - x, 0.0, x - (gx + 1) * bucket_size)
-                if gx >= 0 and gx < gw and ex * ex + ey * ey < 4.0 * r2:
-                    b = gy * gw + gx
-                    for s in range(start[b], start[b + 1]):
-                        j = order[s]
-                        if j == i or (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 >= 4.0 * r2:
-                            continue
-                        seen = False
-                        for c in range(nc):
-                            if cand[i, c] == j:
-                                seen = True
-                                break
-                        if not seen:
-                            nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
-                            if nv == 0:
-                                return 0, cur
-                gx += step
+        if k > 0 and _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh) >= 4.0 * r2:
+            break
+        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order,
+                                cand[i], nc, poly, cur, nv, r2)
+        if nv == 0:
+            return 0, cur
     return nv, cur
 
 
