@@ -19,8 +19,8 @@ from lbganim.animate import AnimateParams, Animator
 from lbganim.density import darkness
 from lbganim.flow import FlowProvider, make_flow
 from lbganim.kernels import lbg as KL
-from lbganim.kernels import voronoi as V
-from lbganim.kernels.active import cell_stats_subset, tone_decide
+from lbganim.kernels.active import tone_decide
+from lbganim.kernels.voronoi import MAX_NEIGHBOURS, cell_stats_cached
 from lbganim.metrics import coherence as M
 from lbganim.params import DensityParams, StippleParams
 from lbganim.stipple import Stippler
@@ -97,9 +97,10 @@ def test_subset_cells_equal_the_full_pass(rng):
     assert st.cells_computed == 300 + int(sites.sum())
     # the kernel writes only the rows it is given
     stats = np.full_like(full, -7.0)
-    bucket, gw, gh, start, order = st._buckets()
+    grid = st._buckets()
     todo = np.flatnonzero(sites)
-    cell_stats_subset(st.xy, 80.0, 60.0, bucket, gw, gh, start, order, st.tables, 2, False, todo, 3, stats)
+    none = np.empty((0, MAX_NEIGHBOURS), np.int32)
+    cell_stats_cached(st.xy, 80.0, 60.0, grid, st.tables, 2, False, none, none, todo, 3, stats)
     # from nothing, as the first pass: bit-identical
     assert np.array_equal(stats[todo], full[todo]) and (stats[~sites] == -7.0).all()
 

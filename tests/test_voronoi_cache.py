@@ -18,12 +18,12 @@ NONE = np.empty((0, K), np.int32)
 def kernel(st, xy, cand=NONE, record=False):
     """(stats, neighbours) of the cells of ``xy`` on the stippler's density."""
     st.set_points(xy)
-    bucket, gw, gh, start, order = st._buckets()
+    grid = st._buckets()
+    order = grid[4]
     n = len(xy)
     stats = np.empty((n, V.N_STATS))
     found = np.empty((n, K), np.int32) if record else NONE
-    V.cell_stats_cached(st.xy, float(st.width), float(st.height), bucket, gw, gh, start, order,
-                        st.tables, int(st.params.supersampling), False, cand, found, order,
+    V.cell_stats_cached(st.xy, float(st.width), float(st.height), grid, st.tables, int(st.params.supersampling), False, cand, found, order,
                         min(n, 8 * numba.get_num_threads()), stats)
     return stats, found
 

@@ -249,7 +249,7 @@ def _md_periodic_check(R: dict, add) -> None:
     P = R["periodic_check"]
     add("## 6. The periodic iteration\n")
     add("Fig. 7's measures assume a torus, but the kernels clip cells to a rectangle. `TorusStippler` "
-        "runs the same `cell_stats` on a padded square: the constant density tiled to "
+        "runs the same `cell_stats_cached` on a padded square: the constant density tiled to "
         "[0, L + 2m)^2, the originals shifted by (m, m) plus the wrapped copies (ghosts) of every point "
         "that falls in the padding, m a few dot spacings; only the originals' cells feed the "
         "unchanged LBG decision / split kernels, and positions are wrapped modulo L. Each pass checks "

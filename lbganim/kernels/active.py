@@ -1,32 +1,11 @@
-"""Kernels of an animation frame's active set: the cell statistics of a subset of the
-sites, and the tone-driven split/remove decisions.
+"""Kernels of an animation frame's tone rule: the tone-driven split/remove decisions.
 
-The cells are those of the whole point set (every site still cuts its neighbours'
-cells); only the listed sites' statistics are computed, by the same per-site kernel
-as :func:`lbganim.kernels.voronoi.cell_stats` (its ``visit`` list), so a subset's cells
-are bit-identical to the same cells computed in a full pass. One thread per site: the result does not
-depend on the thread count.
+(An active set's cell statistics are :func:`lbganim.kernels.voronoi.cell_stats_cached`
+with the active sites as its ``visit`` list: the cells of the whole point set, bit-identical
+to the same cells of a full pass.)
 """
-import numpy as np
-
 from ._jit import jit
 from .lbg import KEEP, REMOVE, SPLIT, _hash01
-from .voronoi import MAX_NEIGHBOURS, cell_stats_cached
-
-
-@jit
-def cell_stats_subset(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                      sites, n_chunks, stats):
-    """Statistics of the cells of ``sites`` (int64 (K,), indices into ``xy``), each
-    searched from nothing.
-
-    Arguments as :func:`lbganim.kernels.voronoi.cell_stats`; ``stats`` is float64
-    (N, N_STATS) and only its rows ``sites`` are written (the caller owns it). Give
-    ``sites`` in bucket order for cache locality.
-    """
-    none = np.empty((0, MAX_NEIGHBOURS), np.int32)
-    cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                      none, none, sites, n_chunks, stats)
 
 
 @jit

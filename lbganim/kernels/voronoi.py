@@ -228,11 +228,11 @@ def _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh):
 
 
 @jit(inline="always")
-def _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order, skip, n_skip,
-              poly, cur, nv, r2):
+def _cut_ring(i, k, bx, by, xy, x, y, grid, skip, n_skip, poly, cur, nv, r2):
     """Cut site i's polygon by every site of ring ``k`` of buckets (around its bucket
     (bx, by)) within twice the security radius, except i and ``skip[:n_skip]`` (cut
     already); stops when the polygon is empty. Returns (nv, buffer, r2)."""
+    bucket_size, gw, gh, start, order = grid
     for gy in range(by - k, by + k + 1):
         if gy < 0 or gy >= gh:
             continue
@@ -263,8 +263,9 @@ def _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order, skip, n
 
 
 @jit
-def _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly, cand_j, cand_d):
+def _search(i, xy, width, height, grid, poly, cand_j, cand_d):
     """Site i's cell polygon from nothing, by the ring search; returns (nv, buffer)."""
+    bucket_size, gw, gh, start, order = grid
     x = xy[i, 0]
     y = xy[i, 1]
     nv = _domain(poly, width, height)
@@ -303,19 +304,19 @@ def _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly, cand_
     for k in range(2, max(gw, gh) + 1):
         if nv == 0 or _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh) >= 4.0 * r2:
             break
-        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order,
-                                cand_j, 0, poly, cur, nv, r2)
+        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, grid, cand_j, 0, poly, cur, nv, r2)
     return nv, cur
 
 
 @jit
-def _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order, cand, poly):
+def _search_cached(i, xy, width, height, grid, cand, poly):
     """Site i's cell polygon, cut first by its candidate neighbours ``cand[i]``.
 
     Then every site within the security radius is checked, bucket by bucket: a site
     that bounds the cell but is missing from the list is cut there, so the polygon is
     the exact cell whatever the candidates (they only save work). Returns (nv, buffer).
     """
+    bucket_size, gw, gh, start, order = grid
     x = xy[i, 0]
     y = xy[i, 1]
     nv = _domain(poly, width, height)
@@ -336,8 +337,7 @@ def _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order, cand
     for k in range(max(gw, gh) + 1):
         if k > 0 and _ring_gap2(x, y, bx, by, k, bucket_size, gw, gh) >= 4.0 * r2:
             break
-        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, bucket_size, gw, gh, start, order,
-                                cand[i], nc, poly, cur, nv, r2)
+        nv, cur, r2 = _cut_ring(i, k, bx, by, xy, x, y, grid, cand[i], nc, poly, cur, nv, r2)
         if nv == 0:
             return 0, cur
     return nv, cur
@@ -491,21 +491,9 @@ def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi
     stats[i, RIN] = rin if rin < np.inf else 0.0
 
 
-@jit
-def cell_stats(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra, n_chunks,
-               stats):
-    """Statistics of every site's Voronoi cell, each searched from nothing.
-
-    The arguments are those of :func:`cell_stats_cached` without the neighbour lists.
-    """
-    none = np.empty((0, MAX_NEIGHBOURS), np.int32)
-    cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                      none, none, order, n_chunks, stats)
-
-
 @pjit
-def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tables, ss, use_extra,
-                      cand, neighbours, visit, n_chunks, stats):
+def cell_stats_cached(xy, width, height, grid, tables, ss, use_extra, cand, neighbours, visit, n_chunks,
+                      stats):
     """Statistics of every site's Voronoi cell.
 
     Parameters
@@ -514,9 +502,9 @@ def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tabl
         Sites in pixel coordinates, inside [0, width] x [0, height].
     width, height : float
         Domain size in pixels (the density's shape is (height, width)).
-    bucket_size : float
-        Side of the square buckets; gw, gh the grid size; ``start``/``order`` from
-        :func:`build_buckets`.
+    grid : (bucket_size, gw, gh, start, order)
+        The bucket grid of the sites: the buckets' side, the grid's size and the
+        counting sort ``start``/``order`` from :func:`build_buckets`.
     tables : float64 (H, W + 1, 3 or 5)
         From :func:`prefix_tables` (the density and size map enter only through them).
     ss : int
@@ -557,11 +545,9 @@ def cell_stats_cached(xy, width, height, bucket_size, gw, gh, start, order, tabl
         for s in range(lo, hi):
             i = visit[s]
             if cached and cand[i, 0] != UNKNOWN:
-                nv, cur = _search_cached(i, xy, width, height, bucket_size, gw, gh, start, order,
-                                         cand, poly)
+                nv, cur = _search_cached(i, xy, width, height, grid, cand, poly)
             else:
-                nv, cur = _search(i, xy, width, height, bucket_size, gw, gh, start, order, poly,
-                                  cand_j, cand_d)
+                nv, cur = _search(i, xy, width, height, grid, poly, cand_j, cand_d)
             px = poly[cur, _PX]
             py = poly[cur, _PY]
             if record:

@@ -325,7 +325,8 @@ class Stippler:
         if n == 0:
             self.stats = stats
             return stats
-        bucket, gw, gh, start, order = self._buckets()
+        grid = self._buckets()
+        order = grid[4]
         known = self._cand if self._cand is not None else self._neighbours
         known = known if self.cache_neighbours else None
         empty = np.empty((0, V.MAX_NEIGHBOURS), np.int32)
@@ -343,8 +344,8 @@ class Stippler:
                     found = np.full((n, V.MAX_NEIGHBOURS), -1, np.int32)
                     found[:, 0] = V.UNKNOWN
         if len(visit):
-            V.cell_stats_cached(self.xy, float(self.width), float(self.height), bucket, gw, gh, start,
-                                order, self.tables, int(self.params.supersampling),
+            V.cell_stats_cached(self.xy, float(self.width), float(self.height), grid,
+                                self.tables, int(self.params.supersampling),
                                 self.tables.shape[2] == V.N_TABLES,
                                 known if known is not None else empty, found, visit,
                                 min(len(visit), 8 * numba.get_num_threads()), stats)
