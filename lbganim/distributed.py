@@ -100,13 +100,37 @@ class JobStats:
 # tasks (run in Dask workers)
 # --------------------------------------------------------------------------------------------------
 
+#: glibc mallopt parameters, and the values its dynamic thresholds settle at on 64-bit
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_MAX = 32 << 20
+
+
 def _set_threads(threads: int):
-    """One shot per core: numba and OpenCV threads of this worker process."""
+    """One shot per core: numba and OpenCV threads of this worker process; and malloc as
+    in a plain process.
+
+    A Dask nanny starts its worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which also fixes
+    glibc's mmap threshold at 128 KiB: every frame-sized array is then a fresh mmap whose
+    pages fault in zeroed, and every free returns them. Measured on a 6-shot 640x360 clip:
+    the shot tasks' CPU time 1.6x that of a plain process (a million minor page faults per
+    worker, a quarter of the CPU in the kernel). :func:`connect` starts its local workers
+    without the variable; a worker of someone else's cluster gets the thresholds glibc's
+    dynamic rule settles at instead (they cannot be made dynamic again).
+    """
+    import os
+
     import cv2
     import numba
 
     numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     cv2.setNumThreads(int(threads))
+    if "MALLOC_TRIM_THRESHOLD_" in os.environ:
+        with contextlib.suppress(OSError, AttributeError):
+            import ctypes
+
+            libc = ctypes.CDLL(None)
+            libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)
+            libc.mallopt(_M_TRIM_THRESHOLD, 2 * _MMAP_THRESHOLD_MAX)
 
 
 def scan(job: Job) -> tuple[list[int], int]:
@@ -151,7 +175,7 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
         raise LbganimError(f"{job.input}: shot at frame {shot.first} gave {got} of {shot.count} frames "
                            f"and {stats.cuts} cut(s) the scan did not find: is the input changing?")
     return dict(frames=stats.frames, resumed=stats.resumed, points=int(sum(stats.points)),
-                seconds=time.perf_counter() - t0)
+                seconds=time.perf_counter() - t0, timings=dict(stats.timings))
 
 
 def _reporter(name: str):
@@ -182,6 +206,7 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
     """A Dask client: a new local cluster of ``workers`` processes, or an existing
     cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
     require_dask()
+    import dask
     import distributed
 
     cluster = None
@@ -205,9 +230,11 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
             # from every worker
             sigint = signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
-                cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   host="127.0.0.1", dashboard_address=":0",
-                                                   silence_logs=logging.ERROR)
+                # no MALLOC_TRIM_THRESHOLD_ in the workers (see _set_threads)
+                with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+                    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                       host="127.0.0.1", dashboard_address=":0",
+                                                       silence_logs=logging.ERROR)
             finally:
                 signal.signal(signal.SIGINT, sigint)
             client = distributed.Client(cluster, set_as_default=False)
