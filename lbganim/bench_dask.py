@@ -2,25 +2,27 @@
 
 A clip of :data:`SHOTS` hard-cut shots at 640x360 is synthesised from ``samples/hopper.jpg``
 (each shot a different crop of the photograph, panning and zooming slowly) and encoded to
-H.264 in a temporary folder, not timed. It is then rendered three ways through the CLI
+H.264 in a temporary folder, not timed. It is then rendered through the CLI
 (``-o out.mp4 --points-dir``):
 
 * sequentially, one process, numba's default threads;
 * on a LocalCluster of 2 single-threaded worker processes (``--workers 2``);
-* on a LocalCluster with one worker per core of this machine.
+* on a LocalCluster with one worker per core of this machine (if not 2).
 
-The clusters are started apart from the renders (the render then goes through
-``--scheduler``), so the table shows the render time and the cluster start-up separately;
-``--workers N`` costs their sum. "CPU s" is the CPU time of the whole process tree (this
-process, ffmpeg, the cluster's processes, start-up included): the work a render costs
-whatever else runs on the machine, so its ratio to the sequential one is the overhead of
-going parallel, measurable on a loaded machine where wall times are not. Every parallel render's points files are compared with the
-sequential ones (they must be equal bit for bit). Kernels are compiled / loaded from the
-numba cache by a warm-up render before anything is timed; each worker process loads them on
-its first shot, which the render time includes.
+Each parallel render is ``--workers N`` as a user runs it: the wall time includes starting the
+cluster (each worker process imports Dask and lbganim and loads the numba cache on its first
+shot), the cut scan and the join of the segments. The start-up alone (a cluster started and
+closed, no render) is shown beside it. "CPU s" is the CPU time of the whole process tree
+(the command, ffmpeg, the cluster's processes): the work a render costs whatever else runs
+on the machine, so its ratio to the sequential one is the overhead of going parallel,
+measurable on a loaded machine where wall times are not. The rounds are interleaved
+(sequential, then each worker count, ``repeat`` times) so that each ratio compares runs made
+in the same minute; the summary gives the medians. Every parallel render's points files are
+compared with the sequential ones (they must be equal bit for bit). Kernels are compiled /
+loaded from the numba cache by a warm-up render before anything is timed.
 
-Target: the 2-worker render at most 0.75 x the sequential time on a 2-core machine. A shared
-machine makes absolute times noisy: the load average is printed with the ratios.
+Target: ``--workers 2`` at most 0.75 x the sequential time on a 2-core machine. A shared
+machine makes absolute times noisy: the load average is printed with every row.
 """
 from __future__ import annotations
 
@@ -103,26 +105,37 @@ def _same_points(a: Path, b: Path) -> bool:
     return True
 
 
-def _load() -> str:
+def _load(short: bool = False) -> str:
     try:
-        return "load average " + " / ".join(f"{v:.2f}" for v in os.getloadavg())
+        avg = os.getloadavg()
     except OSError:
-        return "load average unknown"
+        return "" if short else "load average unknown"
+    return f"{avg[0]:.1f}" if short else "load average " + " / ".join(f"{v:.2f}" for v in avg)
 
 
-def run(quick: bool = False, out=print) -> dict:
-    """Time the three renders; print a table with ``out``; returns the figures."""
-    import logging
+def _cluster_start(workers: int) -> float:
+    """Seconds to start and close the local cluster ``--workers`` starts (no render)."""
+    from .distributed import connect
 
-    from distributed import LocalCluster
+    t0 = time.perf_counter()
+    with connect(workers=workers) as client:
+        client.wait_for_workers(workers)
+        t = time.perf_counter() - t0
+    return t
 
+
+def run(quick: bool = False, out=print, repeat: int = 2) -> dict:
+    """Time the renders, ``repeat`` rounds interleaved (sequential, then each worker count,
+    so every ratio compares runs made under the same load); print a table with ``out``;
+    returns the figures (the medians of the rounds' ratios)."""
     from .warmup import warmup
 
     shots = SHOTS_QUICK if quick else SHOTS
     cores = os.cpu_count() or 1
+    counts = sorted({2, cores})
     out(f"shot-parallel video: {len(shots)} shots, {sum(shots)} frames at {WIDTH}x{HEIGHT}, dot {DOT} px, "
         f"{cores} cores; {_load()}")
-    figures = {}
+    rows = {"sequential": []} | {f"workers{w}": [] for w in counts}
     with tempfile.TemporaryDirectory(prefix="lbganim-bench-dask-") as tmp:
         tmp = Path(tmp)
         clip = tmp / "clip.mp4"
@@ -130,35 +143,32 @@ def run(quick: bool = False, out=print) -> dict:
         warmup()
         make_clip(tmp / "warm.mp4", (3, 2), 160, 90)
         _render(tmp / "warm.mp4", tmp / "warm")  # OpenCV, ffmpeg and numba ready
-        c0 = _cpu()
-        seq = _render(clip, tmp / "seq")
-        seq_cpu = _cpu() - c0
-        figures["sequential"] = dict(render=seq, cpu=seq_cpu)
-        out(f"  {'run':<24}{'start-up s':>11}{'render s':>10}{'x seq':>8}{'x seq incl. start':>19}"
-            f"{'CPU s':>8}{'x seq':>7}")
-        out(f"  {'sequential':<24}{'':>11}{seq:>10.1f}{1.0:>8.2f}{'':>19}{seq_cpu:>8.1f}{1.0:>7.2f}")
-        for workers in sorted({2, cores}):
+        out(f"  {'run':<16}{'wall s':>8}{'x seq':>7}{'CPU s':>8}{'x seq':>7}{'of which start-up s':>21}   load")
+        for r in range(repeat):
             c0 = _cpu()
-            t0 = time.perf_counter()
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
-            start = time.perf_counter() - t0
-            try:
+            seq = _render(clip, tmp / "seq")
+            seq_cpu = _cpu() - c0
+            rows["sequential"].append(dict(wall=seq, cpu=seq_cpu, ratio=1.0, cpu_ratio=1.0))
+            out(f"  {'sequential':<16}{seq:>8.1f}{1.0:>7.2f}{seq_cpu:>8.1f}{1.0:>7.2f}{'':>21}   {_load(short=True)}")
+            for workers in counts:
+                start = _cluster_start(workers)
                 dest = tmp / f"w{workers}"
-                t = _render(clip, dest, ["--scheduler", cluster.scheduler_address])
-            finally:
-                cluster.close()
-            cpu = _cpu() - c0
-            equal = _same_points(tmp / "seq" / "pts", dest / "pts")
-            figures[f"workers{workers}"] = dict(startup=start, render=t, ratio=t / seq,
-                                                ratio_with_startup=(t + start) / seq, cpu=cpu,
-                                                cpu_ratio=cpu / seq_cpu, equal=equal)
-            label = f"--workers {workers}" + ("" if equal else "  POINTS DIFFER")
-            out(f"  {label:<24}{start:>11.1f}{t:>10.1f}{t / seq:>8.2f}{(t + start) / seq:>19.2f}"
-                f"{cpu:>8.1f}{cpu / seq_cpu:>7.2f}")
+                c0 = _cpu()
+                t = _render(clip, dest, ["--workers", str(workers)])
+                cpu = _cpu() - c0
+                equal = _same_points(tmp / "seq" / "pts", dest / "pts")
+                rows[f"workers{workers}"].append(dict(wall=t, cpu=cpu, ratio=t / seq, cpu_ratio=cpu / seq_cpu,
+                                                      startup=start, equal=equal))
+                label = f"--workers {workers}" + ("" if equal else "  POINTS DIFFER")
+                out(f"  {label:<16}{t:>8.1f}{t / seq:>7.2f}{cpu:>8.1f}{cpu / seq_cpu:>7.2f}{start:>21.1f}   "
+                    f"{_load(short=True)}")
+    figures = {k: dict(rounds=v, **{m: float(np.median([x[m] for x in v]))
+                                    for m in ("wall", "cpu", "ratio", "cpu_ratio")})
+               for k, v in rows.items()}
     ratio = figures["workers2"]["ratio"]
-    out(f"  target: --workers 2 render <= {TARGET} x sequential: {'met' if ratio <= TARGET else 'missed'} "
-        f"({ratio:.2f}); {_load()}")
+    out(f"  target: --workers 2 <= {TARGET} x sequential (wall, start-up included): "
+        f"{'met' if ratio <= TARGET else 'missed'} (median {ratio:.2f}, CPU {figures['workers2']['cpu_ratio']:.2f}); "
+        f"{_load()}")
     return figures
 
 

@@ -26,11 +26,13 @@ inside tasks, which run in Dask workers).
 """
 from __future__ import annotations
 
+import atexit
 import contextlib
 import logging
 import shutil
 import signal
 import subprocess
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -206,7 +208,6 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
     """A Dask client: a new local cluster of ``workers`` processes, or an existing
     cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
     require_dask()
-    import dask
     import distributed
 
     cluster = None
@@ -222,21 +223,7 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
                 raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
                                    f"{': ' + msg[0] if msg else ''}") from None
         else:
-            # one single-threaded worker process per shot in flight; the scheduler's HTTP
-            # server on a free port (8787 may be another cluster's: no warning about it)
-            # the worker processes start with Ctrl-C ignored (an ignored signal stays ignored
-            # across exec): Ctrl-C reaches the whole process group, and this process alone
-            # stops the render and closes the cluster, with one line instead of a traceback
-            # from every worker
-            sigint = signal.signal(signal.SIGINT, signal.SIG_IGN)
-            try:
-                # no MALLOC_TRIM_THRESHOLD_ in the workers (see _set_threads)
-                with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
-                    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       host="127.0.0.1", dashboard_address=":0",
-                                                       silence_logs=logging.ERROR)
-            finally:
-                signal.signal(signal.SIGINT, sigint)
+            cluster = _local_cluster(workers)
             client = distributed.Client(cluster, set_as_default=False)
     except BaseException:
         if cluster is not None:
@@ -248,6 +235,76 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded worker processes whose processes never
+    see Ctrl-C, started so that Ctrl-C stops this process at once.
+
+    Ctrl-C reaches the terminal's whole process group: the workers must leave it to this
+    process, which stops the render and closes the cluster with one line instead of a
+    traceback from every worker. So the cluster is started on a thread that blocks SIGINT;
+    the threads it creates (the event loop, the process starters) and the processes they
+    spawn inherit the blocked mask across exec, while this thread keeps receiving it. A
+    Ctrl-C during the start (a few seconds: every worker imports Dask) kills the worker
+    processes started so far and raises KeyboardInterrupt here; the starting thread is
+    abandoned (a daemon; its logs silenced).
+    """
+    from multiprocessing import resource_tracker
+
+    import dask
+    import distributed
+    import psutil
+
+    box: dict = {}
+
+    def start():
+        try:
+            # one single-threaded worker process per shot in flight; the scheduler's HTTP
+            # server on a free port (8787 may be another cluster's: no warning about it);
+            # no MALLOC_TRIM_THRESHOLD_ in the workers (see _set_threads)
+            with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+                box["cluster"] = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=":0", silence_logs=logging.ERROR)
+        except BaseException as e:  # noqa: BLE001 - re-raised on the calling thread
+            box["error"] = e
+
+    # multiprocessing starts its resource tracker with SIGINT blocked, then unblocks
+    # SIGINT in the calling thread: started here, it leaves the cluster's threads alone
+    resource_tracker.ensure_running()
+    me = psutil.Process()
+    before = {p.pid for p in me.children(recursive=True)}
+    known = set(distributed.SpecCluster._instances)
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        thread = threading.Thread(target=start, name="lbganim-cluster-start", daemon=True)
+        thread.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    try:
+        while thread.is_alive():
+            thread.join(0.05)
+    except BaseException:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+        # the half-started cluster is not closed at exit (Dask would wait for it), and its
+        # worker processes, those started so far and any the thread starts yet, are killed
+        for c in list(distributed.SpecCluster._instances):
+            if c not in known:
+                distributed.SpecCluster._instances.discard(c)
+
+        def kill_new():
+            for p in me.children(recursive=True):
+                if p.pid not in before:
+                    with contextlib.suppress(psutil.Error):
+                        p.kill()
+
+        kill_new()
+        atexit.register(kill_new)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["cluster"]
 
 
 # --------------------------------------------------------------------------------------------------

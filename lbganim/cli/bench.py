@@ -57,5 +57,5 @@ def run(args) -> int:
     if "dask" in parts:
         from .. import bench_dask
 
-        bench_dask.run(quick=args.quick)
+        bench_dask.run(quick=args.quick, repeat=1 if args.quick else 2)
     return 0
