@@ -9,6 +9,7 @@ LocalCluster started by ``--workers``, and ``dask scheduler`` / ``dask worker`` 
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -381,6 +382,50 @@ def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
     assert proc.returncode == 128 + sig, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def test_ctrl_c_while_the_cluster_starts(tmp_path):
+    """Ctrl-C (SIGINT to the whole process group) while the local cluster's worker processes
+    are starting: the command stops with its one line, every process of the group is gone,
+    no work files are left (it used to be ignored until the cluster was up, then lost)."""
+    import psutil
+
+    clip = write_clip(tmp_path / "a.mp4", SHOTS_B)
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "a.mp4"),
+                             "--workers", "2", *FAST], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    me, deadline = psutil.Process(proc.pid), time.monotonic() + 180
+
+    def starting():  # a worker process spawned, still importing (no task has run yet)
+        with contextlib.suppress(psutil.Error):
+            return any("spawn_main" in " ".join(c.cmdline()) for c in me.children(recursive=True))
+        return False
+
+    while not starting():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.005)
+    assert not list(out.glob(".lbganim-a.work/points/frame_*.npz"))
+    os.killpg(proc.pid, 2)
+    err = proc.communicate(timeout=90)[1]
+    assert proc.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    deadline = time.monotonic() + 30
+    while True:  # the workers are killed; the kernel may take a moment to reap them
+        left = [p for p in psutil.process_iter(["pid"]) if _group_of(p) == proc.pid and p.status() != "zombie"]
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert left == []
+    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def _group_of(p):
+    try:
+        return os.getpgid(p.pid)
+    except OSError:
+        return None
 
 
 def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
