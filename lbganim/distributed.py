@@ -44,6 +44,20 @@ from .shots import Shot, shots_from_cuts
 
 #: Dask event topic on which shot tasks report finished frames
 PROGRESS_TOPIC = "lbganim-frame"
+#: Dask settings of the clusters and clients made here. Each shot task runs for many seconds,
+#: so Dask's diagnostics need not poll many times a second: with its defaults an idle
+#: LocalCluster(2) with its client costs 0.075 CPU-s/s of this 2-core machine (the worker's
+#: 10 ms stack sampler of the running task, 20 ms event-loop ticks, 100 ms memory and
+#: 500 ms system monitors), 0.018 with these (measured, 20 s idle).
+DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.client.scheduler-info-interval": "10s",
+    # no MALLOC_TRIM_THRESHOLD_ in local workers (see _set_threads)
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 
@@ -70,15 +84,29 @@ class Job:
     work: str
     config_text: str
     params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams)
+    token: str = ""  # the render's id (set by render_jobs): its tasks hold its lease
+
+    @property
+    def lease(self) -> Path:
+        """The file that exists while this job's render wants its shot tasks' output."""
+        return Path(self.work) / f"render-{self.token}.lease"
 
     @property
     def videos(self) -> list[Output]:
         return [o for o in self.outputs if o.kind == "video"]
 
-    def segment(self, k: int, shot: Shot) -> Path:
-        """Segment file of video output ``k`` for ``shot``."""
+    def segment(self, k: int, shot: Shot, attempt: str) -> Path:
+        """Segment file of video output ``k`` for ``shot`` written by task run ``attempt``:
+        two runs of one shot (a task the scheduler re-ran while the first run went on)
+        never write, or clean up, each other's segment."""
         ext = Path(self.videos[k].path).suffix.lower()
-        return Path(self.work) / SEGMENT_DIR / f"{k}" / f"shot_{shot.first:06d}{ext}"
+        return Path(self.work) / SEGMENT_DIR / f"{k}" / f"shot_{shot.first:06d}-{attempt}{ext}"
+
+    def finished_segment(self, k: int, shot: Shot) -> Path | None:
+        """A complete segment of video output ``k`` for ``shot`` (any run's), or None."""
+        ext = Path(self.videos[k].path).suffix.lower()
+        found = sorted((Path(self.work) / SEGMENT_DIR / f"{k}").glob(f"shot_{shot.first:06d}-*{ext}"))
+        return found[0] if found else None
 
     def segmented(self, k: int) -> bool:
         """Whether video output ``k`` is made of per-shot segments (else from the points)."""
@@ -147,6 +175,25 @@ def scan(job: Job) -> tuple[list[int], int]:
         return detect_cuts(((k, anim.density_of(f)[1]) for k, (_, f) in enumerate(src)), ap)
 
 
+class Superseded(LbganimError):
+    """A shot task whose render no longer wants it (finished, failed or stopped)."""
+
+
+def check_lease(job: Job, n: int | None = None):
+    """Raise :class:`Superseded` unless ``job``'s render still holds its lease.
+
+    Dask may run a task twice at once (it re-runs the shot of a worker it took for lost,
+    which may still be running): the render can end while a stale run goes on. Checked
+    before anything is written (at the start and before each frame's files), so a stale
+    run writes nothing after its render has ended, e.g. over frames a user then deletes
+    to render them again with ``--resume``.
+    """
+    if not job.lease.exists():
+        at = "" if n is None else f" before frame {n}"
+        raise Superseded(f"{job.input}: shot task stopped{at}: {job.lease} is gone (the render "
+                         "ended, or this worker does not see the work folder under that path)")
+
+
 def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     """Render one shot into its final points/sequence files and its video segments."""
     from .animate import Animator
@@ -155,11 +202,13 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     from .pipeline import render_animation
     from .warmup import warmup
 
+    check_lease(job)
     _set_threads(threads)
     warmup()
     ap, sp, dp, rp = job.params
-    outputs = [Output("video", str(job.segment(k, shot))) for k in range(len(job.videos))
-               if job.segmented(k)]
+    attempt = uuid.uuid4().hex[:12]
+    segments = {k: str(job.segment(k, shot, attempt)) for k in range(len(job.videos)) if job.segmented(k)}
+    outputs = [Output("video", p) for p in segments.values()]
     outputs += [o for o in job.outputs if o.kind != "video"]
     report = _reporter(job.name)
     t0 = time.perf_counter()
@@ -170,14 +219,16 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
                                f"from {job.size}")
         stats = render_animation(src, Animator(sp, dp, ap, make_flow(ap.flow, scale=ap.flow_scale)),
                                  outputs, fps=job.fps, size=job.size, points_dir=job.points_dir,
-                                 resume=True, render=rp, first=shot.first, on_frame=report)
+                                 resume=True, render=rp, first=shot.first, on_frame=report,
+                                 before_write=lambda n: check_lease(job, n))
+    check_lease(job)
     got = stats.frames + stats.resumed
     if got != shot.count or stats.cuts:
         # the scan and this task decode the same frames and run the same detector
         raise LbganimError(f"{job.input}: shot at frame {shot.first} gave {got} of {shot.count} frames "
                            f"and {stats.cuts} cut(s) the scan did not find: is the input changing?")
     return dict(frames=stats.frames, resumed=stats.resumed, points=int(sum(stats.points)),
-                seconds=time.perf_counter() - t0, timings=dict(stats.timings))
+                seconds=time.perf_counter() - t0, timings=dict(stats.timings), segments=segments)
 
 
 def _reporter(name: str):
@@ -208,6 +259,7 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
     """A Dask client: a new local cluster of ``workers`` processes, or an existing
     cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
     require_dask()
+    import dask
     import distributed
 
     cluster = None
@@ -217,14 +269,16 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
                 # a malformed address (unknown scheme, no port) is refused here: a Client
                 # that fails in its constructor prints a traceback when it is collected
                 distributed.comm.resolve_address(scheduler)
-                client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+                with dask.config.set(DASK_CONFIG):
+                    client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
             except (OSError, TimeoutError, ValueError, TypeError) as e:
                 msg = str(e).strip().splitlines()
                 raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
                                    f"{': ' + msg[0] if msg else ''}") from None
         else:
             cluster = _local_cluster(workers)
-            client = distributed.Client(cluster, set_as_default=False)
+            with dask.config.set(DASK_CONFIG):
+                client = distributed.Client(cluster, set_as_default=False)
     except BaseException:
         if cluster is not None:
             cluster.close()
@@ -261,9 +315,8 @@ def _local_cluster(workers: int):
     def start():
         try:
             # one single-threaded worker process per shot in flight; the scheduler's HTTP
-            # server on a free port (8787 may be another cluster's: no warning about it);
-            # no MALLOC_TRIM_THRESHOLD_ in the workers (see _set_threads)
-            with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+            # server on a free port (8787 may be another cluster's: no warning about it)
+            with dask.config.set(DASK_CONFIG):
                 box["cluster"] = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                     dashboard_address=":0", silence_logs=logging.ERROR)
@@ -319,7 +372,7 @@ def shot_finished(job: Job, shot: Shot) -> bool:
             return False
         if any(not o.frame_path(n).exists() for o in job.outputs if o.kind != "video"):
             return False
-    return all(job.segment(k, shot).exists() for k in range(len(job.videos)) if job.segmented(k))
+    return all(job.finished_segment(k, shot) is not None for k in range(len(job.videos)) if job.segmented(k))
 
 
 def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=False,
@@ -332,9 +385,16 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
     Points directories must have been prepared (cleared, or checked for ``resume``) and
     the configs written by the caller.
     """
+    from dataclasses import replace
+
     from distributed import as_completed
 
+    from .io.atomic import write_text
+
     token = uuid.uuid4().hex[:8]
+    jobs = [replace(j, token=token) for j in jobs]
+    for j in jobs:  # the shot tasks write while their lease exists (check_lease)
+        write_text(j.lease, token + "\n")
     stats = {j.name: JobStats() for j in jobs}
     by_name = {j.name: j for j in jobs}
     bar = _Progress(progress)
@@ -347,6 +407,7 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
             kinds[f.key] = ("scan", j, None)
             pending.add(f)
         shots = {j.name: [] for j in jobs}
+        segments = {j.name: {} for j in jobs}  # (video output, shot's first frame) -> file
         for fut in pending:
             kind, job, shot = kinds.pop(fut.key)
             result = _result(fut, job, shot)
@@ -361,6 +422,8 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
                 # longest shots first: the render cannot end before the longest one does
                 for s in sorted(shots[job.name], key=lambda s: -s.count):
                     if resume and shot_finished(job, s):
+                        segments[job.name].update({(k, s.first): job.finished_segment(k, s)
+                                                   for k in range(len(job.videos)) if job.segmented(k)})
                         st.skipped_shots += 1
                         st.resumed += s.count
                         bar.shot_done(job.name, s)
@@ -374,13 +437,18 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
                 st.resumed += result["resumed"]
                 st.points += result["points"]
                 st.task_seconds += result["seconds"]
+                segments[job.name].update({(int(k), shot.first): Path(p) for k, p in result["segments"].items()})
                 bar.shot_done(job.name, shot)
     finally:
+        # from here on, a run of a shot task still going (one Dask re-ran) writes nothing
+        for j in jobs:
+            with contextlib.suppress(OSError):
+                j.lease.unlink()
         with contextlib.suppress(Exception):
             client.unsubscribe_topic(PROGRESS_TOPIC)
         bar.close()
     for name, job in by_name.items():
-        stats[name].concatenated = assemble(job, shots[name])
+        stats[name].concatenated = assemble(job, shots[name], segments[name])
     return [stats[j.name] for j in jobs]
 
 
@@ -443,14 +511,14 @@ class _Progress:
 # assembly
 # --------------------------------------------------------------------------------------------------
 
-def assemble(job: Job, shots: list[Shot]) -> list[bool]:
-    """Write each video output of ``job`` from its segments (or its points files); then
-    remove the work folder. Returns, per video output, whether it was joined without
-    re-encoding."""
+def assemble(job: Job, shots: list[Shot], segments: dict) -> list[bool]:
+    """Write each video output of ``job`` from its segments (``segments``: (output, shot's
+    first frame) -> file), or from its points files; then remove the work folder. Returns,
+    per video output, whether it was joined without re-encoding."""
     joined = []
     n = shots[-1].end if shots else 0
     for k, o in enumerate(job.videos):
-        ok = job.segmented(k) and concat_segments([job.segment(k, s) for s in shots], o.path, n)
+        ok = job.segmented(k) and concat_segments([segments[k, s.first] for s in shots], o.path, n)
         if not ok:
             encode_from_points(job, o, n)
         joined.append(ok)

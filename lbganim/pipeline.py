@@ -149,7 +149,7 @@ class _Ahead:
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
                      label="frames", first=0, on_frame=None, prefetch: int = PREFETCH,
-                     density_out=None) -> RenderStats:
+                     density_out=None, before_write=None) -> RenderStats:
     """Stipple ``frames`` and write every output.
 
     Parameters
@@ -165,6 +165,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         writes its frames' points files and sequence files from there (with ``resume``,
         continuing after its own finished frames); its video outputs hold its frames only.
     on_frame : called with each finished frame's number (progress across processes).
+    before_write : called with each stippled frame's number before its files are written
+        (a shot task checks there that its render still wants it; it raises if not).
     prefetch : frames prepared ahead on a worker thread (0: in turn, on this thread).
     density_out : a PNG sequence pattern (``dir/%06d.png``): each frame's density as a grey
         image (black = full ink), the picture the dots are fitted to.
@@ -266,6 +268,8 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                 stats.cuts += int(fr.cut)
                 stats.add(fr.timings)
                 cut = fr.cut
+                if before_write is not None:
+                    before_write(n)
                 if pdir is not None:
                     save_points(pdir / POINTS_NAME.format(n), xy, diameter, ids, w, h, frame=n,
                                 **animator.state())

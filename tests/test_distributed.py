@@ -220,6 +220,34 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     assert_render_equal(reference, out, pts, "a", n)
 
 
+def test_stale_shot_task_writes_nothing_after_its_render(inputs, reference, cluster, tmp_path, monkeypatch):
+    """Dask may run a shot twice at once (it re-runs the shot of a worker it took for lost):
+    a run still going when its render has ended must not write, e.g. over frames deleted
+    to render them again with --resume (the resume then found them rewritten)."""
+    import lbganim.distributed as D
+    from lbganim.shots import Shot
+
+    address, _ = cluster
+    seen = []
+    real = D.assemble
+    monkeypatch.setattr(D, "assemble", lambda job, *a: seen.append(job) or real(job, *a))
+    out, pts = tmp_path / "out", tmp_path / "pts"
+    args = ["video", str(inputs[0]), *outputs(out, "a"), "--points-dir", str(pts), "--scheduler", address, *FAST]
+    assert main(args) == 0
+    (job,) = seen
+    assert job.token and not job.lease.exists()
+    for k in (13, 14):
+        (pts / f"frame_{k:06d}.npz").unlink()
+    with pytest.raises(D.Superseded):  # the third shot, run again by a straggling task
+        D.render_shot(job, Shot(9, 6))
+    assert not (pts / "frame_000013.npz").exists() and not (pts / "frame_000014.npz").exists()
+    assert not Path(job.work).exists()
+    # while the lease is held, the same call renders just the missing frames
+    monkeypatch.setattr(D, "check_lease", lambda job, n=None: None)
+    D.render_shot(job, Shot(9, 6))
+    assert_same_points(reference / "pts" / "a", pts, sum(SHOTS_A))
+
+
 def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
     """SIGKILL the worker in the middle of a shot: the shot is re-run elsewhere from its last
     finished frame, the render completes and equals a clean sequential one."""
