@@ -18,7 +18,10 @@ seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
 
 Faults: a shot task always resumes from its own finished points files, so a worker killed
 in the middle of a shot loses only that shot's unfinished frames; the scheduler re-runs
-the task elsewhere. ``--resume`` skips the shots that are complete.
+the task elsewhere. ``--resume`` skips the shots that are complete. Two runs of one shot
+may overlap (the scheduler re-runs the shot of a worker it took for lost while that worker
+goes on): their points files are the same, each writes its own video segment, and both
+stop writing when the render ends (:func:`check_lease`).
 
 Everything a task reads or writes (inputs, points, segments, outputs) must be on a folder
 that every worker sees under the same path. Dask is imported only by :func:`connect` (and

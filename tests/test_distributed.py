@@ -141,6 +141,25 @@ def test_sequential_batch_equals_single_renders(inputs, reference, tmp_path):
     assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
 
 
+def _worker_settings():
+    import signal
+
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled"),
+            signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+
+
+def test_local_workers_run_like_a_plain_process():
+    """--workers' processes: no MALLOC_TRIM_THRESHOLD_ (Dask's nanny sets it; with it every
+    frame-sized array is a fresh mmap, 1.6x the CPU time), no 10 ms stack sampler, and
+    SIGINT blocked (Ctrl-C is the command's to handle)."""
+    from lbganim.distributed import connect
+
+    with connect(workers=1) as client:
+        assert list(client.run(_worker_settings).values()) == [(None, False, True)]
+
+
 def test_sequential_path_imports_no_dask(inputs, tmp_path):
     code = ("import sys; from lbganim.cli import main; "
             f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4', "
