@@ -18,7 +18,10 @@ seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
 
 Faults: a shot task always resumes from its own finished points files, so a worker killed
 in the middle of a shot loses only that shot's unfinished frames; the scheduler re-runs
-the task elsewhere. ``--resume`` skips the shots that are complete.
+the task elsewhere. ``--resume`` skips the shots that are complete. Two runs of one shot
+may overlap (the scheduler re-runs the shot of a worker it took for lost while that worker
+goes on): their points files are the same, each writes its own video segment, and both
+stop writing when the render ends (:func:`check_lease`).
 
 Everything a task reads or writes (inputs, points, segments, outputs) must be on a folder
 that every worker sees under the same path. Dask is imported only by :func:`connect` (and
@@ -26,11 +29,13 @@ inside tasks, which run in Dask workers).
 """
 from __future__ import annotations
 
+import atexit
 import contextlib
 import logging
 import shutil
 import signal
 import subprocess
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -42,6 +47,20 @@ from .shots import Shot, shots_from_cuts
 
 #: Dask event topic on which shot tasks report finished frames
 PROGRESS_TOPIC = "lbganim-frame"
+#: Dask settings of the clusters and clients made here. Each shot task runs for many seconds,
+#: so Dask's diagnostics need not poll many times a second: with its defaults an idle
+#: LocalCluster(2) with its client costs 0.075 CPU-s/s of this 2-core machine (the worker's
+#: 10 ms stack sampler of the running task, 20 ms event-loop ticks, 100 ms memory and
+#: 500 ms system monitors), 0.018 with these (measured, 20 s idle).
+DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.client.scheduler-info-interval": "10s",
+    # no MALLOC_TRIM_THRESHOLD_ in local workers (see _set_threads)
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 
@@ -68,15 +87,29 @@ class Job:
     work: str
     config_text: str
     params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams[, ColourParams])
+    token: str = ""  # the render's id (set by render_jobs): its tasks hold its lease
+
+    @property
+    def lease(self) -> Path:
+        """The file that exists while this job's render wants its shot tasks' output."""
+        return Path(self.work) / f"render-{self.token}.lease"
 
     @property
     def videos(self) -> list[Output]:
         return [o for o in self.outputs if o.kind == "video"]
 
-    def segment(self, k: int, shot: Shot) -> Path:
-        """Segment file of video output ``k`` for ``shot``."""
+    def segment(self, k: int, shot: Shot, attempt: str) -> Path:
+        """Segment file of video output ``k`` for ``shot`` written by task run ``attempt``:
+        two runs of one shot (a task the scheduler re-ran while the first run went on)
+        never write, or clean up, each other's segment."""
         ext = Path(self.videos[k].path).suffix.lower()
-        return Path(self.work) / SEGMENT_DIR / f"{k}" / f"shot_{shot.first:06d}{ext}"
+        return Path(self.work) / SEGMENT_DIR / f"{k}" / f"shot_{shot.first:06d}-{attempt}{ext}"
+
+    def finished_segment(self, k: int, shot: Shot) -> Path | None:
+        """A complete segment of video output ``k`` for ``shot`` (any run's), or None."""
+        ext = Path(self.videos[k].path).suffix.lower()
+        found = sorted((Path(self.work) / SEGMENT_DIR / f"{k}").glob(f"shot_{shot.first:06d}-*{ext}"))
+        return found[0] if found else None
 
     def segmented(self, k: int) -> bool:
         """Whether video output ``k`` is made of per-shot segments (else from the points)."""
@@ -100,13 +133,37 @@ class JobStats:
 # tasks (run in Dask workers)
 # --------------------------------------------------------------------------------------------------
 
+#: glibc mallopt parameters, and the values its dynamic thresholds settle at on 64-bit
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_MAX = 32 << 20
+
+
 def _set_threads(threads: int):
-    """One shot per core: numba and OpenCV threads of this worker process."""
+    """One shot per core: numba and OpenCV threads of this worker process; and malloc as
+    in a plain process.
+
+    A Dask nanny starts its worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which also fixes
+    glibc's mmap threshold at 128 KiB: every frame-sized array is then a fresh mmap whose
+    pages fault in zeroed, and every free returns them. Measured on a 6-shot 640x360 clip:
+    the shot tasks' CPU time 1.6x that of a plain process (a million minor page faults per
+    worker, a quarter of the CPU in the kernel). :func:`connect` starts its local workers
+    without the variable; a worker of someone else's cluster gets the thresholds glibc's
+    dynamic rule settles at instead (they cannot be made dynamic again).
+    """
+    import os
+
     import cv2
     import numba
 
     numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     cv2.setNumThreads(int(threads))
+    if "MALLOC_TRIM_THRESHOLD_" in os.environ:
+        with contextlib.suppress(OSError, AttributeError):
+            import ctypes
+
+            libc = ctypes.CDLL(None)
+            libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)
+            libc.mallopt(_M_TRIM_THRESHOLD, 2 * _MMAP_THRESHOLD_MAX)
 
 
 def scan(job: Job) -> tuple[list[int], int]:
@@ -121,6 +178,25 @@ def scan(job: Job) -> tuple[list[int], int]:
         return detect_cuts(((k, anim.density_of(f)[1]) for k, (_, f) in enumerate(src)), ap)
 
 
+class Superseded(LbganimError):
+    """A shot task whose render no longer wants it (finished, failed or stopped)."""
+
+
+def check_lease(job: Job, n: int | None = None):
+    """Raise :class:`Superseded` unless ``job``'s render still holds its lease.
+
+    Dask may run a task twice at once (it re-runs the shot of a worker it took for lost,
+    which may still be running): the render can end while a stale run goes on. Checked
+    before anything is written (at the start and before each frame's files), so a stale
+    run writes nothing after its render has ended, e.g. over frames a user then deletes
+    to render them again with ``--resume``.
+    """
+    if not job.lease.exists():
+        at = "" if n is None else f" before frame {n}"
+        raise Superseded(f"{job.input}: shot task stopped{at}: {job.lease} is gone (the render "
+                         "ended, or this worker does not see the work folder under that path)")
+
+
 def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     """Render one shot into its final points/sequence files and its video segments."""
     from .flow import make_flow
@@ -128,11 +204,13 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     from .pipeline import make_animator, render_animation
     from .warmup import warmup
 
+    check_lease(job)
     _set_threads(threads)
     warmup()
     ap, sp, dp, rp = job.params[:4]
-    outputs = [Output("video", str(job.segment(k, shot))) for k in range(len(job.videos))
-               if job.segmented(k)]
+    attempt = uuid.uuid4().hex[:12]
+    segments = {k: str(job.segment(k, shot, attempt)) for k in range(len(job.videos)) if job.segmented(k)}
+    outputs = [Output("video", p) for p in segments.values()]
     outputs += [o for o in job.outputs if o.kind != "video"]
     report = _reporter(job.name)
     t0 = time.perf_counter()
@@ -143,14 +221,16 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
                                f"from {job.size}")
         stats = render_animation(src, make_animator(job.params, make_flow(ap.flow, scale=ap.flow_scale)),
                                  outputs, fps=job.fps, size=job.size, points_dir=job.points_dir,
-                                 resume=True, render=rp, first=shot.first, on_frame=report)
+                                 resume=True, render=rp, first=shot.first, on_frame=report,
+                                 before_write=lambda n: check_lease(job, n))
+    check_lease(job)
     got = stats.frames + stats.resumed
     if got != shot.count or stats.cuts:
         # the scan and this task decode the same frames and run the same detector
         raise LbganimError(f"{job.input}: shot at frame {shot.first} gave {got} of {shot.count} frames "
                            f"and {stats.cuts} cut(s) the scan did not find: is the input changing?")
     return dict(frames=stats.frames, resumed=stats.resumed, points=int(sum(stats.points)),
-                seconds=time.perf_counter() - t0)
+                seconds=time.perf_counter() - t0, timings=dict(stats.timings), segments=segments)
 
 
 def _reporter(name: str):
@@ -181,6 +261,7 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
     """A Dask client: a new local cluster of ``workers`` processes, or an existing
     cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
     require_dask()
+    import dask
     import distributed
 
     cluster = None
@@ -190,26 +271,16 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
                 # a malformed address (unknown scheme, no port) is refused here: a Client
                 # that fails in its constructor prints a traceback when it is collected
                 distributed.comm.resolve_address(scheduler)
-                client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+                with dask.config.set(DASK_CONFIG):
+                    client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
             except (OSError, TimeoutError, ValueError, TypeError) as e:
                 msg = str(e).strip().splitlines()
                 raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
                                    f"{': ' + msg[0] if msg else ''}") from None
         else:
-            # one single-threaded worker process per shot in flight; the scheduler's HTTP
-            # server on a free port (8787 may be another cluster's: no warning about it)
-            # the worker processes start with Ctrl-C ignored (an ignored signal stays ignored
-            # across exec): Ctrl-C reaches the whole process group, and this process alone
-            # stops the render and closes the cluster, with one line instead of a traceback
-            # from every worker
-            sigint = signal.signal(signal.SIGINT, signal.SIG_IGN)
-            try:
-                cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   host="127.0.0.1", dashboard_address=":0",
-                                                   silence_logs=logging.ERROR)
-            finally:
-                signal.signal(signal.SIGINT, sigint)
-            client = distributed.Client(cluster, set_as_default=False)
+            cluster = _local_cluster(workers)
+            with dask.config.set(DASK_CONFIG):
+                client = distributed.Client(cluster, set_as_default=False)
     except BaseException:
         if cluster is not None:
             cluster.close()
@@ -220,6 +291,75 @@ def connect(*, workers: int | None = None, scheduler: str | None = None, timeout
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded worker processes whose processes never
+    see Ctrl-C, started so that Ctrl-C stops this process at once.
+
+    Ctrl-C reaches the terminal's whole process group: the workers must leave it to this
+    process, which stops the render and closes the cluster with one line instead of a
+    traceback from every worker. So the cluster is started on a thread that blocks SIGINT;
+    the threads it creates (the event loop, the process starters) and the processes they
+    spawn inherit the blocked mask across exec, while this thread keeps receiving it. A
+    Ctrl-C during the start (a few seconds: every worker imports Dask) kills the worker
+    processes started so far and raises KeyboardInterrupt here; the starting thread is
+    abandoned (a daemon; its logs silenced).
+    """
+    from multiprocessing import resource_tracker
+
+    import dask
+    import distributed
+    import psutil
+
+    box: dict = {}
+
+    def start():
+        try:
+            # one single-threaded worker process per shot in flight; the scheduler's HTTP
+            # server on a free port (8787 may be another cluster's: no warning about it)
+            with dask.config.set(DASK_CONFIG):
+                box["cluster"] = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=":0", silence_logs=logging.ERROR)
+        except BaseException as e:  # noqa: BLE001 - re-raised on the calling thread
+            box["error"] = e
+
+    # multiprocessing starts its resource tracker with SIGINT blocked, then unblocks
+    # SIGINT in the calling thread: started here, it leaves the cluster's threads alone
+    resource_tracker.ensure_running()
+    me = psutil.Process()
+    before = {p.pid for p in me.children(recursive=True)}
+    known = set(distributed.SpecCluster._instances)
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        thread = threading.Thread(target=start, name="lbganim-cluster-start", daemon=True)
+        thread.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    try:
+        while thread.is_alive():
+            thread.join(0.05)
+    except BaseException:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+        # the half-started cluster is not closed at exit (Dask would wait for it), and its
+        # worker processes, those started so far and any the thread starts yet, are killed
+        for c in list(distributed.SpecCluster._instances):
+            if c not in known:
+                distributed.SpecCluster._instances.discard(c)
+
+        def kill_new():
+            for p in me.children(recursive=True):
+                if p.pid not in before:
+                    with contextlib.suppress(psutil.Error):
+                        p.kill()
+
+        kill_new()
+        atexit.register(kill_new)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["cluster"]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -234,7 +374,7 @@ def shot_finished(job: Job, shot: Shot) -> bool:
             return False
         if any(not o.frame_path(n).exists() for o in job.outputs if o.kind != "video"):
             return False
-    return all(job.segment(k, shot).exists() for k in range(len(job.videos)) if job.segmented(k))
+    return all(job.finished_segment(k, shot) is not None for k in range(len(job.videos)) if job.segmented(k))
 
 
 def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=False,
@@ -247,9 +387,16 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
     Points directories must have been prepared (cleared, or checked for ``resume``) and
     the configs written by the caller.
     """
+    from dataclasses import replace
+
     from distributed import as_completed
 
+    from .io.atomic import write_text
+
     token = uuid.uuid4().hex[:8]
+    jobs = [replace(j, token=token) for j in jobs]
+    for j in jobs:  # the shot tasks write while their lease exists (check_lease)
+        write_text(j.lease, token + "\n")
     stats = {j.name: JobStats() for j in jobs}
     by_name = {j.name: j for j in jobs}
     bar = _Progress(progress)
@@ -262,6 +409,7 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
             kinds[f.key] = ("scan", j, None)
             pending.add(f)
         shots = {j.name: [] for j in jobs}
+        segments = {j.name: {} for j in jobs}  # (video output, shot's first frame) -> file
         for fut in pending:
             kind, job, shot = kinds.pop(fut.key)
             result = _result(fut, job, shot)
@@ -276,6 +424,8 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
                 # longest shots first: the render cannot end before the longest one does
                 for s in sorted(shots[job.name], key=lambda s: -s.count):
                     if resume and shot_finished(job, s):
+                        segments[job.name].update({(k, s.first): job.finished_segment(k, s)
+                                                   for k in range(len(job.videos)) if job.segmented(k)})
                         st.skipped_shots += 1
                         st.resumed += s.count
                         bar.shot_done(job.name, s)
@@ -289,13 +439,18 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
                 st.resumed += result["resumed"]
                 st.points += result["points"]
                 st.task_seconds += result["seconds"]
+                segments[job.name].update({(int(k), shot.first): Path(p) for k, p in result["segments"].items()})
                 bar.shot_done(job.name, shot)
     finally:
+        # from here on, a run of a shot task still going (one Dask re-ran) writes nothing
+        for j in jobs:
+            with contextlib.suppress(OSError):
+                j.lease.unlink()
         with contextlib.suppress(Exception):
             client.unsubscribe_topic(PROGRESS_TOPIC)
         bar.close()
     for name, job in by_name.items():
-        stats[name].concatenated = assemble(job, shots[name])
+        stats[name].concatenated = assemble(job, shots[name], segments[name])
     return [stats[j.name] for j in jobs]
 
 
@@ -358,14 +513,14 @@ class _Progress:
 # assembly
 # --------------------------------------------------------------------------------------------------
 
-def assemble(job: Job, shots: list[Shot]) -> list[bool]:
-    """Write each video output of ``job`` from its segments (or its points files); then
-    remove the work folder. Returns, per video output, whether it was joined without
-    re-encoding."""
+def assemble(job: Job, shots: list[Shot], segments: dict) -> list[bool]:
+    """Write each video output of ``job`` from its segments (``segments``: (output, shot's
+    first frame) -> file), or from its points files; then remove the work folder. Returns,
+    per video output, whether it was joined without re-encoding."""
     joined = []
     n = shots[-1].end if shots else 0
     for k, o in enumerate(job.videos):
-        ok = job.segmented(k) and concat_segments([job.segment(k, s) for s in shots], o.path, n)
+        ok = job.segmented(k) and concat_segments([segments[k, s.first] for s in shots], o.path, n)
         if not ok:
             encode_from_points(job, o, n)
         joined.append(ok)
@@ -420,22 +575,17 @@ def count_frames(path) -> int:
 
 
 def encode_from_points(job: Job, output: Output, n_frames: int):
-    """Render frames 0..n-1 from the points files and encode them (the sequential way)."""
+    """Render frames 0..n-1 from the points files and encode them (the sequential way:
+    the same frame writer, drawing and encoder settings)."""
     from .io.points import load_points
-    from .io.sinks import BackgroundSink, open_sink
-    from .pipeline import drawing, make_animator
+    from .pipeline import FrameWriter, make_animator
 
-    rp = job.params[3]
-    raster = drawing(make_animator(job.params, None))[0]  # black, or the inks
-    w, h = job.size
-    sink = BackgroundSink(open_sink(output.path, fps=job.fps,
-                                    size=(int(round(w * rp.scale)), int(round(h * rp.scale)))))
+    writer = FrameWriter([output], make_animator(job.params, None), fps=job.fps, size=job.size,
+                         render=job.params[3])
     try:
         for n in range(n_frames):
-            pts = load_points(Path(job.points_dir) / POINTS_NAME.format(n))
-            sink.write(raster(pts["xy"], pts["diameter"], pts.get("ink"), w, h, scale=rp.scale,
-                              dot_scale=rp.dot_scale))
-        sink.close()
+            writer.write(n, load_points(Path(job.points_dir) / POINTS_NAME.format(n)))
+        writer.close()
     except BaseException:
-        sink.abort()
+        writer.abort()
         raise

@@ -9,6 +9,7 @@ LocalCluster started by ``--workers``, and ``dask scheduler`` / ``dask worker`` 
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -140,6 +141,25 @@ def test_sequential_batch_equals_single_renders(inputs, reference, tmp_path):
     assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
 
 
+def _worker_settings():
+    import signal
+
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled"),
+            signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+
+
+def test_local_workers_run_like_a_plain_process():
+    """--workers' processes: no MALLOC_TRIM_THRESHOLD_ (Dask's nanny sets it; with it every
+    frame-sized array is a fresh mmap, 1.6x the CPU time), no 10 ms stack sampler, and
+    SIGINT blocked (Ctrl-C is the command's to handle)."""
+    from lbganim.distributed import connect
+
+    with connect(workers=1) as client:
+        assert list(client.run(_worker_settings).values()) == [(None, False, True)]
+
+
 def test_sequential_path_imports_no_dask(inputs, tmp_path):
     code = ("import sys; from lbganim.cli import main; "
             f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4', "
@@ -217,6 +237,34 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     assert "2 frames stippled" in said and f"{n - 2} resumed" in said, said
     assert {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz") if p.name in kept} == kept
     assert_render_equal(reference, out, pts, "a", n)
+
+
+def test_stale_shot_task_writes_nothing_after_its_render(inputs, reference, cluster, tmp_path, monkeypatch):
+    """Dask may run a shot twice at once (it re-runs the shot of a worker it took for lost):
+    a run still going when its render has ended must not write, e.g. over frames deleted
+    to render them again with --resume (the resume then found them rewritten)."""
+    import lbganim.distributed as D
+    from lbganim.shots import Shot
+
+    address, _ = cluster
+    seen = []
+    real = D.assemble
+    monkeypatch.setattr(D, "assemble", lambda job, *a: seen.append(job) or real(job, *a))
+    out, pts = tmp_path / "out", tmp_path / "pts"
+    args = ["video", str(inputs[0]), *outputs(out, "a"), "--points-dir", str(pts), "--scheduler", address, *FAST]
+    assert main(args) == 0
+    (job,) = seen
+    assert job.token and not job.lease.exists()
+    for k in (13, 14):
+        (pts / f"frame_{k:06d}.npz").unlink()
+    with pytest.raises(D.Superseded):  # the third shot, run again by a straggling task
+        D.render_shot(job, Shot(9, 6))
+    assert not (pts / "frame_000013.npz").exists() and not (pts / "frame_000014.npz").exists()
+    assert not Path(job.work).exists()
+    # while the lease is held, the same call renders just the missing frames
+    monkeypatch.setattr(D, "check_lease", lambda job, n=None: None)
+    D.render_shot(job, Shot(9, 6))
+    assert_same_points(reference / "pts" / "a", pts, sum(SHOTS_A))
 
 
 def test_killed_worker_loses_only_its_shot(cluster, tmp_path):
@@ -381,6 +429,50 @@ def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
     assert proc.returncode == 128 + sig, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def test_ctrl_c_while_the_cluster_starts(tmp_path):
+    """Ctrl-C (SIGINT to the whole process group) while the local cluster's worker processes
+    are starting: the command stops with its one line, every process of the group is gone,
+    no work files are left (it used to be ignored until the cluster was up, then lost)."""
+    import psutil
+
+    clip = write_clip(tmp_path / "a.mp4", SHOTS_B)
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "a.mp4"),
+                             "--workers", "2", *FAST], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    me, deadline = psutil.Process(proc.pid), time.monotonic() + 180
+
+    def starting():  # a worker process spawned, still importing (no task has run yet)
+        with contextlib.suppress(psutil.Error):
+            return any("spawn_main" in " ".join(c.cmdline()) for c in me.children(recursive=True))
+        return False
+
+    while not starting():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.005)
+    assert not list(out.glob(".lbganim-a.work/points/frame_*.npz"))
+    os.killpg(proc.pid, 2)
+    err = proc.communicate(timeout=90)[1]
+    assert proc.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    deadline = time.monotonic() + 30
+    while True:  # the workers are killed; the kernel may take a moment to reap them
+        left = [p for p in psutil.process_iter(["pid"]) if _group_of(p) == proc.pid and p.status() != "zombie"]
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert left == []
+    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+
+
+def _group_of(p):
+    try:
+        return os.getpgid(p.pid)
+    except OSError:
+        return None
 
 
 def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
