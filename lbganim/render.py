@@ -33,7 +33,7 @@ def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarr
     start = np.empty((h + K.BAND - 1) // K.BAND + 1, np.int64)
     order = K.band_index(xy, radius, start)
     out = np.empty((h, w), np.uint8)
-    K.draw(xy, radius, start, order, out)  # splat's pixels, drawn and converted per band
+    K.draw(xy, radius, start, order, out)  # drawn and converted to 8 bits per band
     return out
 
 

@@ -1,12 +1,11 @@
-"""The frame loop's bookkeeping kernels against their NumPy forms, the raster kernel
-against the splat it replaces, and settled cells leaving a frame's iterations."""
+"""The frame loop's bookkeeping kernels against their NumPy forms, and settled cells
+leaving a frame's iterations (the raster kernel is tested against its reference in
+test_render.py)."""
 import numpy as np
 import pytest
 
 from lbganim.animate import AnimateParams
 from lbganim.kernels import frame as F
-from lbganim.kernels import render as KR
-from lbganim.render import raster
 
 from test_video_tone import half_moving_clip, ratio_to_still, rho_of, run
 
@@ -41,20 +40,6 @@ def test_unsettled_and_unique_ids_match_numpy(rng, spread):
             dup = ids1.copy()
             dup[-1] = dup[0]
             assert not F.ids_unique(dup)
-
-
-@pytest.mark.parametrize("scale", [1.0, 2.0, 0.5])
-def test_raster_kernel_gives_the_splat_pixels(rng, scale):
-    w, h = 90, 61
-    xy = rng.random((700, 2)) * (w, h)
-    d = rng.uniform(0.1, 9.0, 700)
-    ow, oh = int(round(w * scale)), int(round(h * scale))
-    out = np.ones((oh, ow), np.float32)
-    r = d * 0.5 * scale
-    start = np.empty((oh + KR.BAND - 1) // KR.BAND + 1, np.int64)
-    order = KR.band_index(xy * scale, r, start)
-    KR.splat(np.ascontiguousarray(xy * scale), r, start, order, out)
-    assert np.array_equal(raster(xy, d, w, h, scale=scale), (out * 255.0 + 0.5).astype(np.uint8))
 
 
 def test_settled_cells_leave_the_frame_iterations():

@@ -35,40 +35,6 @@ def band_index(xy, radius, start):
     return order
 
 
-@pjit
-def splat(xy, radius, start, order, out):
-    """Draw black disks on ``out`` (float32 (H, W), 1 = white, written in place).
-
-    Coverage of a pixel is its centre's signed distance to the disk edge, clamped to
-    [0, 1] (a one-pixel linear ramp); overlapping dots multiply transmittance, so the
-    result does not depend on the drawing order. ``xy`` and ``radius`` are in output
-    pixels, pixel centres at (c + 0.5, r + 0.5).
-    """
-    h, w = out.shape
-    n_bands = start.shape[0] - 1
-    for b in numba.prange(n_bands):
-        r0 = b * BAND
-        r1 = min(r0 + BAND, h)
-        for s in range(start[b], start[b + 1]):
-            i = order[s]
-            x = xy[i, 0]
-            y = xy[i, 1]
-            rad = radius[i]
-            ya = max(int(np.floor(y - rad - 0.5)), r0)
-            yb = min(int(np.ceil(y + rad + 0.5)), r1)
-            xa = max(int(np.floor(x - rad - 0.5)), 0)
-            xb = min(int(np.ceil(x + rad + 0.5)), w)
-            for r in range(ya, yb):
-                dy = r + 0.5 - y
-                for c in range(xa, xb):
-                    dx = c + 0.5 - x
-                    cov = rad + 0.5 - np.sqrt(dx * dx + dy * dy)
-                    if cov > 0.0:
-                        if cov > 1.0:
-                            cov = 1.0
-                        out[r, c] *= 1.0 - cov
-
-
 @numba.njit(cache=True, nogil=True, inline="always")
 def _to_u8(v):
     """float32 [0, 1] -> uint8 as ``(v * 255.0 + 0.5).astype(np.uint8)`` does in NumPy
@@ -78,12 +44,15 @@ def _to_u8(v):
 
 @pjit
 def draw(xy, radius, start, order, out):
-    """:func:`splat` onto white and the conversion to 8 bits in one pass per band.
+    """Black disks on white, converted to 8 bits, in one pass per band.
 
-    ``out`` uint8 (H, W) is written: the pixels of ``(splat on ones) * 255 + 0.5``
-    truncated, as :func:`lbganim.render.raster` made them with :func:`splat`. Each row
-    of a dot visits only the columns its disk reaches, and pixels well inside the disk
-    (coverage 1) are set to black without a square root.
+    ``out`` uint8 (H, W) is written. Coverage of a pixel is its centre's signed distance
+    to the disk edge, clamped to [0, 1] (a one-pixel linear ramp); overlapping dots
+    multiply transmittance (float32), so the result hardly depends on the drawing order;
+    then ``v * 255 + 0.5`` truncated. ``xy`` and ``radius`` are in output pixels, pixel
+    centres at (c + 0.5, r + 0.5). Each row of a dot visits only the columns its disk
+    reaches, and pixels well inside the disk (coverage 1) are set to black without a
+    square root.
     """
     h, w = out.shape
     n_bands = start.shape[0] - 1
