@@ -179,7 +179,7 @@ def test_smooth_obtuse_opens_a_squeezed_vertex():
     ring = np.column_stack([np.cos(t), np.sin(t), np.zeros(6)])
     V = np.vstack([[0.0, 0.8, 0.0], ring])  # the centre pushed towards the top edges
     F = np.array([[0, 1 + k, 1 + (k + 1) % 6] for k in range(6)])
-    flat = lambda P: P * [1, 1, 0]  # noqa: E731  (projection onto the plane z = 0)
+    flat = lambda P, rows: P * [1, 1, 0]  # noqa: E731  (projection onto the plane z = 0)
     V2 = smooth_obtuse(V, F, flat)
     np.testing.assert_allclose(V2[0], 0.0, atol=1e-12)  # the one-ring mean
     np.testing.assert_array_equal(V2[1:], V[1:])  # boundary vertices stay

@@ -14,24 +14,36 @@ from ..errors import LbganimError
 from .mesh import Mesh
 
 
-def _cot_laplacian(mesh: Mesh):
-    import scipy.sparse as sp
-
+def _laplace(mesh: Mesh, X):
+    """The cotangent Laplacian times X (NV, 3): sum_j (cot a_ij + cot b_ij) / 2 (x_j - x_i)
+    at each vertex (numpy sums; scipy.sparse would cost 0.2 s to import)."""
     V, F = mesh.V, mesh.F
     nv = len(V)
-    rows, cols, vals = [], [], []
+    out = np.zeros((nv, X.shape[1]))
     for k in range(3):
         i, j, o = F[:, (k + 1) % 3], F[:, (k + 2) % 3], F[:, k]
         u = V[i] - V[o]
         v = V[j] - V[o]
         cross = np.linalg.norm(np.cross(u, v), axis=1)
-        cot = np.einsum("ij,ij->i", u, v) / np.maximum(cross, 1e-300)
-        rows += [i, j]
-        cols += [j, i]
-        vals += [0.5 * cot, 0.5 * cot]
-    W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(nv, nv))
-    return W - sp.diags(np.asarray(W.sum(axis=1)).ravel())
+        w = 0.5 * np.einsum("ij,ij->i", u, v) / np.maximum(cross, 1e-300)
+        d = X[j] - X[i]
+        for c in range(X.shape[1]):
+            out[:, c] += np.bincount(i, w * d[:, c], nv) - np.bincount(j, w * d[:, c], nv)
+    return out
+
+
+def _edges(mesh: Mesh):
+    """The mesh's edges, each once: int64 (NE,), (NE,)."""
+    F = mesh.F
+    a = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    b = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    key = np.unique(np.minimum(a, b) * len(mesh.V) + np.maximum(a, b))
+    return key // len(mesh.V), key % len(mesh.V)
+
+
+def _neighbour_sum(i, j, x, n):
+    """Sum over each vertex's neighbours of x (edges i-j, each once)."""
+    return np.bincount(i, x[j], n) + np.bincount(j, x[i], n)
 
 
 def boundary_vertices(mesh: Mesh) -> np.ndarray:
@@ -41,19 +53,19 @@ def boundary_vertices(mesh: Mesh) -> np.ndarray:
 
 def mean_curvature(mesh: Mesh) -> np.ndarray:
     """|H| per vertex (float64 (NV,)); boundary vertices take their interior neighbours' mean."""
-    L = _cot_laplacian(mesh)
     area = np.maximum(mesh.vertex_areas(), 1e-300)
-    hn = (L @ mesh.V) / area[:, None]
+    hn = _laplace(mesh, mesh.V) / area[:, None]
     H = 0.5 * np.linalg.norm(hn, axis=1)
     b = boundary_vertices(mesh)
     if len(b):
         # the operator is one-sided on the boundary: borrow from the interior
         inner = np.ones(len(H), bool)
         inner[b] = False
-        A = _adjacency(mesh)
+        i, j = _edges(mesh)
+        n = len(H)
         for _ in range(4):
-            s = A @ (H * inner)
-            c = A @ inner.astype(float)
+            s = _neighbour_sum(i, j, H * inner, n)
+            c = _neighbour_sum(i, j, inner.astype(float), n)
             fill = b[c[b] > 0]
             H[fill] = s[fill] / c[fill]
             inner[fill] = True
@@ -91,29 +103,16 @@ def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
     return out
 
 
-def _adjacency(mesh: Mesh):
-    import scipy.sparse as sp
-
-    F = mesh.F
-    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    A = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(len(mesh.V),) * 2)
-    A.data[:] = 1.0
-    return A
-
-
 def smooth(mesh: Mesh, values: np.ndarray, iterations: int) -> np.ndarray:
     """Area-weighted averaging over the one-ring, ``iterations`` times."""
     if iterations <= 0:
         return values
-    import scipy.sparse as sp
-
-    A = _adjacency(mesh) + sp.eye(len(mesh.V))
+    i, j = _edges(mesh)
+    n = len(mesh.V)
     area = mesh.vertex_areas()
-    Aw = A @ sp.diags(area)
-    norm = np.asarray(Aw.sum(axis=1)).ravel()
+    norm = area + _neighbour_sum(i, j, area, n)
     for _ in range(iterations):
-        values = (Aw @ values) / norm
+        values = (area * values + _neighbour_sum(i, j, area * values, n)) / norm
     return values
 
 

@@ -2,7 +2,9 @@
 
 A mesh here is a :class:`Mesh`: float64 vertices (NV, 3), int64 faces (NF, 3) with a
 consistent counter-clockwise winding, and the adjacency the kernels walk. Reading and
-writing go through trimesh (OFF, PLY, OBJ, STL); everything else is numpy.
+writing go through trimesh (OFF, PLY, OBJ, STL), except the common case of a PLY file of
+triangles, which numpy reads and writes directly: trimesh parses an ASCII PLY line by line
+(0.9 s for the 36k-vertex Stanford bunny, its import another 0.4 s; numpy: 0.05 s).
 """
 from __future__ import annotations
 
@@ -186,11 +188,14 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
     if path.suffix.lower() not in FORMATS:
         raise LbganimError(f"cannot read {path}: unknown mesh type {path.suffix or '(none)'} "
                            f"(supported: {', '.join(FORMATS)})")
-    import trimesh
-
     try:
-        m = trimesh.load(str(path), force="mesh", process=False)
-        V, F = np.asarray(m.vertices), np.asarray(m.faces)
+        VF = read_ply_triangles(path) if path.suffix.lower() == ".ply" else None
+        if VF is None:
+            import trimesh
+
+            m = trimesh.load(str(path), force="mesh", process=False)
+            VF = np.asarray(m.vertices), np.asarray(m.faces)
+        V, F = VF
     except Exception as e:  # trimesh raises many kinds on bad files
         raise LbganimError(f"cannot read mesh {path}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
     if len(F) == 0:
@@ -202,16 +207,113 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
 
 
 def write_mesh(path, V, F):
-    """Write a mesh atomically; the format follows the extension."""
-    import trimesh
-
+    """Write a mesh atomically; the format follows the extension (PLY: binary little-endian,
+    float32 coordinates and int32 indices, as trimesh writes it)."""
     from ..io.atomic import atomic_path
 
     ext = Path(path).suffix.lower()
-    m = trimesh.Trimesh(np.asarray(V, np.float64), np.asarray(F, np.int64), process=False)
-    with atomic_path(path) as tmp:
+    if ext == ".ply":
+        data = ply_bytes(V, F)
+    else:
+        import trimesh
+
+        m = trimesh.Trimesh(np.asarray(V, np.float64), np.asarray(F, np.int64), process=False)
         data = m.export(file_type=ext[1:])
+    with atomic_path(path) as tmp:
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8"))
+
+
+def ply_bytes(V, F) -> bytes:
+    """A binary little-endian PLY file of triangles."""
+    V = np.asarray(V)
+    F = np.asarray(F)
+    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(V)}\n"
+            "property float x\nproperty float y\nproperty float z\n"
+            f"element face {len(F)}\nproperty list uchar int vertex_indices\nend_header\n")
+    face = np.empty(len(F), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    face["n"] = 3
+    face["i"] = F
+    return head.encode("ascii") + np.ascontiguousarray(V, "<f4").tobytes() + face.tobytes()
+
+
+#: PLY scalar types and their numpy codes
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",
+              "int16": "i2", "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4",
+              "uint": "u4", "uint32": "u4", "float": "f4", "float32": "f4", "double": "f8",
+              "float64": "f8"}
+
+
+def read_ply_triangles(path):
+    """(V, F) of a PLY file holding one vertex element of scalar properties (x, y, z among
+    them) and one face element of triangles only (one list property), ASCII or binary; None
+    for anything else (quads, more elements or face properties, texture coordinates...),
+    which trimesh reads instead."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        return None
+    nl = data.find(b"\n", end)
+    if nl < 0:
+        return None
+    lines = [ln.split() for ln in data[:end].decode("ascii", "replace").splitlines()[1:]]
+    fmt, elements = None, []
+    for ln in lines:
+        if not ln or ln[0] in ("comment", "obj_info"):
+            continue
+        if ln[0] == "format" and len(ln) >= 2:
+            fmt = ln[1]
+        elif ln[0] == "element" and len(ln) == 3:
+            elements.append((ln[1], int(ln[2]), []))
+        elif ln[0] == "property" and elements:
+            elements[-1][2].append(ln[1:])
+        else:
+            return None
+    if len(elements) != 2 or elements[0][0] != "vertex" or elements[1][0] != "face":
+        return None
+    (_, nv, vprops), (_, nf, fprops) = elements
+    if any(len(p) != 2 or p[0] not in _PLY_TYPES for p in vprops):
+        return None
+    names = [p[1] for p in vprops]
+    if not {"x", "y", "z"} <= set(names) or len(fprops) != 1:
+        return None
+    fp = fprops[0]
+    if len(fp) != 4 or fp[0] != "list" or fp[1] not in _PLY_TYPES or fp[2] not in _PLY_TYPES \
+            or fp[3] not in ("vertex_indices", "vertex_index"):
+        return None
+    xyz = [names.index(c) for c in "xyz"]
+    body = data[nl + 1:]
+    if fmt == "ascii":
+        import io
+
+        parts = body.split(b"\n", nv)
+        if len(parts) < nv + (1 if nf else 0):
+            return None
+        try:
+            v = np.loadtxt(io.BytesIO(b"\n".join(parts[:nv])), dtype=np.float64, comments=None,
+                           ndmin=2) if nv else np.zeros((0, len(names)))
+            f = np.loadtxt(io.BytesIO(parts[nv] if nf else b""), dtype=np.int64, comments=None,
+                           ndmin=2, max_rows=nf) if nf else np.zeros((0, 4), np.int64)
+        except ValueError:
+            return None  # faces other than triangles, or rows of other lengths
+        if v.shape != (nv, len(names)) or f.shape != (nf, 4) or np.any(f[:, 0] != 3):
+            return None
+        # the declared precision, as a binary file of the same mesh holds it
+        V = np.column_stack([v[:, k].astype(_PLY_TYPES[vprops[k][0]]) for k in xyz]).astype(np.float64)
+        return V, f[:, 1:]
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt)
+    if order is None:
+        return None
+    vdt = np.dtype([(f"p{k}", order + _PLY_TYPES[p[0]]) for k, p in enumerate(vprops)])
+    fdt = np.dtype([("n", order + _PLY_TYPES[fp[1]]), ("i", order + _PLY_TYPES[fp[2]], (3,))])
+    if len(body) != nv * vdt.itemsize + nf * fdt.itemsize:
+        return None
+    v = np.frombuffer(body, vdt, count=nv)
+    f = np.frombuffer(body, fdt, count=nf, offset=nv * vdt.itemsize)
+    if np.any(f["n"] != 3):
+        return None
+    V = np.column_stack([v[f"p{k}"].astype(np.float64) for k in xyz])
+    return V, f["i"].astype(np.int64)
 
 
 def height_field(grey: np.ndarray, height: float) -> Mesh:

@@ -51,8 +51,12 @@ class SurfaceParams(P.ParamGroup):
     refine_upper: float = P.option(1.15, gt=0.0, help="T_u of the refine iterations")
     refine_fraction: float = P.option(0.5, gt=0.0, hi=1.0,
                                       help="share of the refine's split/remove candidates that change")
-    relax_iterations: int = P.option(20, lo=0, hi=10_000,
+    relax_iterations: int = P.option(12, lo=0, hi=10_000,
                                      help="final Lloyd iterations (move to centroids only): triangle quality")
+    relax_step: float = P.option(1.8, gt=0.0, hi=1.95,
+                                 help="over-relaxation of the Lloyd iterations: each point moves this "
+                                      "many times the way to its cell's centroid (1: plain Lloyd, "
+                                      "which needs 20 iterations for the quality 1.8 reaches in 12)")
     boundary_snap: float = P.option(0.1, lo=0.0,
                                     help="on an open mesh, relaxation moves a point onto the boundary "
                                          "when its cell's boundary length exceeds this times sqrt(cell area)")

@@ -99,11 +99,11 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, v
     if len(F) == 0:
         raise LbganimError("the points are too few to form a mesh: ask for more points")
     F = delaunay_flips(res.xyz, F)
-    V = smooth_obtuse(res.xyz, F, lambda P: st.project(P)[0])
+    V = smooth_obtuse(res.xyz, F, lambda P, rows: st.project(P, res.face[rows])[0])
     moved = np.flatnonzero(np.any(V != res.xyz, axis=1))
     if len(moved):
         # the points file holds the remesh's vertices: the few moved points follow
-        V[moved], res.face[moved] = st.project(V[moved])
+        V[moved], res.face[moved] = st.project(V[moved], res.face[moved])
         res.xyz[moved] = V[moved]
     rep = mesh_report(F, len(res))
     return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)

@@ -166,7 +166,8 @@ def delaunay_flips(V, F, rounds=4, max_turn_deg=15.0):
 
 def smooth_obtuse(V, F, project, passes=3, obtuse_deg=120.0):
     """Move each interior vertex at an angle wider than ``obtuse_deg`` to the mean of its
-    one-ring, back on the surface (``project`` maps (M, 3) points onto the input).
+    one-ring, back on the surface (``project(P, rows)`` maps (M, 3) points, the new places
+    of vertices ``rows``, onto the input).
 
     The dual of a relaxed cell set still has a few vertices squeezed towards an edge of
     their ring (a four-sided cell beside a density gradient); the one-ring mean opens the
@@ -198,7 +199,7 @@ def smooth_obtuse(V, F, project, passes=3, obtuse_deg=120.0):
         mean = s[bad] / np.maximum(deg[bad], 1)[:, None]
         before = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
         old = V[bad].copy()
-        V[bad] = project(mean)
+        V[bad] = project(mean, bad)
         after = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
         turned = np.einsum("ij,ij->i", before, after) <= 0
         if turned.any():

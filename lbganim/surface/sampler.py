@@ -12,6 +12,7 @@ tangent-plane iteration of Wang et al. 2015).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -22,6 +23,7 @@ from ..errors import LbganimError
 from ..kernels import voronoi as V2
 from ..stipple import History, lbg_update
 from . import kernels as K
+from .grid import Grid
 from .mesh import Mesh
 from .params import SurfaceParams
 
@@ -33,6 +35,10 @@ _L = 1.0e3
 POINTS_PER_FACE = 8
 MIN_POINTS_CAP = 10_000
 MAX_POINTS = 5_000_000
+#: corners where three cells meet, at most, per cell (a cell has about 6)
+TRIPLES_CAP = 32
+#: step limit of a projection's walk over the faces (beyond it: the search around the nearest vertices)
+WALK_STEPS = 200
 
 
 @dataclass
@@ -81,8 +87,6 @@ class SurfaceSampler:
     """
 
     def __init__(self, mesh: Mesh, rho: np.ndarray, params: SurfaceParams = SurfaceParams()):
-        from scipy.spatial import cKDTree
-
         self.mesh = mesh
         self.params = params
         self.rho = np.ascontiguousarray(rho, dtype=np.float64)
@@ -91,9 +95,9 @@ class SurfaceSampler:
         # centroids weighted by rho^2: a CVT puts points at density w^(1/2) on a surface,
         # so the relaxation keeps the mass balance's density rho (see params)
         self.wgt = self.rho ** params.centroid_exponent
-        self.vtree = cKDTree(mesh.V)
         self.scale = mesh.diagonal()
         self.total_mass = float(self.rho @ mesh.vertex_areas())
+        self.mesh_area = mesh.area()
         self.target = self._target()
         self.xyz = np.zeros((0, 3))
         self.face = np.zeros(0, np.int64)
@@ -144,26 +148,43 @@ class SurfaceSampler:
         r[flip] = 1 - r[flip]
         F, Vx = self.mesh.F, self.mesh.V
         p = Vx[F[t, 0]] + r[:, :1] * (Vx[F[t, 1]] - Vx[F[t, 0]]) + r[:, 1:] * (Vx[F[t, 2]] - Vx[F[t, 0]])
-        self.set_points(p, np.arange(n, dtype=np.int64))
+        self.set_points(p, np.arange(n, dtype=np.int64), faces=t)
 
-    def set_points(self, xyz, ids=None):
-        xyz, face = self.project(np.asarray(xyz, np.float64))
+    def set_points(self, xyz, ids=None, faces=None):
+        """Put points on the mesh (``faces``: a face near each, optional, see :meth:`project`)."""
+        xyz, face = self.project(np.asarray(xyz, np.float64), faces)
         self.xyz, self.face = xyz, face
         self.ids = np.arange(len(xyz), dtype=np.int64) if ids is None else np.asarray(ids, np.int64)
         self.next_id = max(self.next_id, int(self.ids.max()) + 1 if len(self.ids) else 0)
         self.cells = None
 
-    def project(self, P):
-        """Closest points on the mesh (float64 (M, 3)) and their faces."""
-        k = min(6, len(self.mesh.V))
-        _, cand = self.vtree.query(P, k=k)
-        cand = np.ascontiguousarray(np.asarray(cand).reshape(len(P), k), dtype=np.int64)
+    def project(self, P, start=None):
+        """Closest points on the mesh (float64 (M, 3)) and their faces; ``start`` (int64
+        (M,), optional): a face near each point, where a walk over the faces begins (a
+        point moved by less than a cell from its old face), else the faces around the
+        nearest input vertices are searched."""
+        P = np.ascontiguousarray(P, dtype=np.float64)
         out = np.empty_like(P)
         face = np.empty(len(P), np.int64)
         d2 = np.empty(len(P))
-        K.closest_points(P, cand, self.mesh.V, self.mesh.F, self.mesh.vf_start, self.mesh.vf_face,
-                         out, face, d2)
+        m = self.mesh
+        if start is not None:
+            K.walk_closest(P, np.ascontiguousarray(start, dtype=np.int64), m.V, m.F, m.face_adj,
+                           m.vf_start, m.vf_face, WALK_STEPS, out, face, d2)
+            lost = np.flatnonzero(face < 0)
+            if len(lost):
+                out[lost], face[lost] = self.project(P[lost])
+            return out, face
+        _, cand = self.vgrid.query(P, min(6, len(m.V)))
+        K.closest_points(P, cand, m.V, m.F, m.vf_start, m.vf_face, out, face, d2)
         return out, face
+
+    @functools.cached_property
+    def vgrid(self):
+        """The input's vertices in a grid (for projections without a start face)."""
+        from .density import mean_edge_length
+
+        return Grid(self.mesh.V, mean_edge_length(self.mesh))
 
     def _snap_to_boundary(self, p3, s, old):
         """Relaxation on a mesh with boundary: a cell along the boundary moves its point to
@@ -182,34 +203,31 @@ class SurfaceSampler:
 
     # -- cells ----------------------------------------------------------------------------
     def compute_cells(self) -> Cells:
-        from scipy.spatial import cKDTree
-
         n = len(self.xyz)
         if n == 0:
             raise LbganimError("no points left on the surface")
         m = self.mesh
-        stats = np.zeros((n, K.N_SSTATS))
-        cap = 48
-        triples = np.zeros((n, cap, 2), np.int64)
-        faces = np.zeros((n, cap + 1), np.int64)
+        stats = np.empty((n, K.N_SSTATS))
+        # a cell has about 6 corners where three cells meet
+        triples = np.empty((n, TRIPLES_CAP, 2), np.int64)
+        faces = np.empty((n, TRIPLES_CAP + 1), np.int64)
         faces[:, 0] = self.face
-        nt = np.zeros(n, np.int64)
-        tree = cKDTree(self.xyz)
+        nt = np.empty(n, np.int64)
+        # cells of the grid about a point spacing wide
+        tree = Grid(self.xyz, math.sqrt(2.0 * self.mesh_area / (math.sqrt(3.0) * n)))
         which = np.arange(n, dtype=np.int64)
-        k = 24
+        # 12 neighbours close all but ~1 % of the cells; those are done again with more
+        k = 12
         while True:
             kk = min(k, n - 1)
             if kk > 0:
-                _, nbr = tree.query(self.xyz[which], k=kk + 1)
-                nbr = np.asarray(nbr).reshape(len(which), kk + 1)
+                _, nbr = tree.query(self.xyz if len(which) == n else self.xyz[which], kk + 1)
                 # drop each point itself (not always column 0 when points coincide)
                 nbr = _without_self(nbr, which)
             else:
                 nbr = np.full((len(which), 1), -1, np.int64)
-            full = np.full((n, nbr.shape[1]), -1, np.int64)
-            full[which] = nbr
             chunks = int(min(len(which), 8 * numba.get_num_threads()))
-            K.rvd(self.xyz, full, m.V, m.F, m.face_adj, self.rho, self.wgt, which, chunks,
+            K.rvd(self.xyz, nbr, m.V, m.F, m.face_adj, self.rho, self.wgt, which, chunks,
                   stats, triples, faces, nt)
             which = which[stats[which, K.S_OPEN] > 0]
             if not len(which) or kk >= n - 1:
@@ -267,10 +285,29 @@ class SurfaceSampler:
         self.counter += 1
         if self.boundary is not None and not split and not remove:
             p3 = self._snap_to_boundary(p3, s[parent], self.xyz[parent])
-        self.xyz, self.face = self.project(p3)
+        self.xyz, self.face = self.project(p3, self.face[parent])
         self.ids = out_ids
         self.cells = None
         return splits, removals, err
+
+    def relax(self, omega=1.0):
+        """One Lloyd iteration, over-relaxed: each point moves ``omega`` times the way to
+        its cell's centroid (cells along an open mesh's boundary: onto the boundary), then
+        onto the surface. Returns the mean squared mass error, as :meth:`step` does."""
+        s = self.compute_cells().stats
+        w = s[:, K.S_WGT]
+        ok = (s[:, K.S_MASS] > 0) & (w > 0)
+        d = s[:, K.S_WX:K.S_WZ + 1] / np.where(ok, w, 1.0)[:, None]
+        d[~ok] = 0.0
+        p3 = self.xyz + omega * d
+        if self.boundary is not None:
+            p3 = self._snap_to_boundary(p3, s, self.xyz)
+        err = float(np.mean((s[:, K.S_MASS] / self.target - 1.0) ** 2))
+        self.history.append(len(s), 0, 0, err, 0.0, math.inf)
+        self.counter += 1
+        self.xyz, self.face = self.project(p3, self.face)
+        self.cells = None
+        return err
 
     # -- the loop -------------------------------------------------------------------------
     def run(self, callback=None) -> SurfaceResult:
@@ -300,7 +337,9 @@ class SurfaceSampler:
         if exact is not None and len(self.xyz) != exact:
             self.step(0.0, math.inf, split=False, remove=False, balance_to=exact)
         for _ in range(p.relax_iterations):
-            self.step(0.0, math.inf, split=False, remove=False)
+            self.relax(p.relax_step)
+            if callback is not None:
+                callback(self)
             if callback is not None:
                 callback(self)
         cells = self.compute_cells()
@@ -310,31 +349,25 @@ class SurfaceSampler:
 
 def _face_components(mesh):
     """Connected component of each face (through shared edges)."""
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components
-
-    t, k = np.nonzero(mesh.face_adj >= 0)
-    g = sp.csr_matrix((np.ones(len(t)), (t, mesh.face_adj[t, k])), shape=(len(mesh.F),) * 2)
-    return connected_components(g, directed=False)[1]
+    comp = np.empty(len(mesh.F), np.int64)
+    K.face_components(mesh.face_adj, comp)
+    return comp
 
 
 def _boundary_edges(mesh):
-    """(A, B, tree) of the mesh's boundary edges, or None for a closed mesh."""
-    from scipy.spatial import cKDTree
-
+    """(A, B, grid of their midpoints) of the mesh's boundary edges, or None for a closed mesh."""
     t, k = np.nonzero(mesh.face_adj < 0)
     if not len(t):
         return None
     A = mesh.V[mesh.F[t, k]]
     B = mesh.V[mesh.F[t, (k + 1) % 3]]
-    return A, B, cKDTree(0.5 * (A + B))
+    return A, B, Grid(0.5 * (A + B), 2.0 * float(np.linalg.norm(B - A, axis=1).mean()))
 
 
 def _closest_on_segments(P, A, B, tree, k=8):
     """Closest points on the segments AB (among the k with nearest midpoints)."""
     k = min(k, len(A))
-    _, idx = tree.query(P, k=k)
-    idx = np.asarray(idx).reshape(len(P), k)
+    _, idx = tree.query(P, k)
     a, b = A[idx], B[idx]
     ab = b - a
     t = np.einsum("nkj,nkj->nk", P[:, None, :] - a, ab) / np.maximum(np.einsum("nkj,nkj->nk", ab, ab), 1e-300)
