@@ -124,3 +124,66 @@ def test_every_connected_part_gets_points():
     share = b.area() / (a.area() + b.area())
     assert abs(small.mean() - share) < 0.05
     assert out.report["euler"] == 4 and out.report["boundary_edges"] == 0
+
+
+def test_height_field_keeps_its_corners():
+    mesh = gaussian_bump()
+    out = remesh(mesh, SurfaceParams(points=None, edge_length=6.0))
+    corners = mesh.V[mesh.corners]
+    assert len(corners) == 4 and set(corners[:, 0]) == {0.5, 95.5} and set(corners[:, 1]) == {0.5, 95.5}
+    d = np.linalg.norm(out.V[None] - corners[:, None], axis=2).min(axis=1)
+    np.testing.assert_array_equal(d, 0.0)  # a remesh vertex on each corner
+    # so the remesh covers the square: cutting the corners lost 0.3 % of the area
+    area = M.triangle_areas(out.V, out.F).sum()
+    assert area == pytest.approx(mesh.area(), rel=1e-3)
+    assert out.report["euler"] == 1
+    cut = remesh(mesh, SurfaceParams(points=None, edge_length=6.0, pin_corners=False))
+    assert np.linalg.norm(cut.V[None] - corners[:, None], axis=2).min(axis=1).min() > 0.1
+
+
+def test_closed_surface_needs_four_points():
+    from lbganim.errors import LbganimError
+
+    mesh = M.icosphere(3)
+    with pytest.raises(LbganimError, match="tetrahedron"):
+        remesh(mesh, SurfaceParams(points=3))
+    out = remesh(mesh, SurfaceParams(points=4, density="uniform"))
+    assert len(out.V) == 4 and len(out.F) == 4
+    assert out.report == {"boundary_edges": 0, "nonmanifold_edges": 0, "euler": 2, "unused_points": 0}
+    # an open surface takes three: one triangle
+    assert len(remesh(gaussian_bump(), SurfaceParams(points=3)).F) == 1
+
+
+def test_ply_triangles_read_and_written_like_trimesh(tmp_path):
+    import trimesh
+
+    rng = np.random.default_rng(0)
+    m = M.icosphere(2)
+    t = trimesh.Trimesh(m.V.astype(np.float32).astype(float), m.F, process=False)
+    for enc in ("ascii", "binary"):
+        p = tmp_path / f"s_{enc}.ply"
+        p.write_bytes(t.export(file_type="ply", encoding=enc))
+        V, F = M.read_ply_triangles(p)
+        np.testing.assert_array_equal(V, t.vertices)
+        np.testing.assert_array_equal(F, t.faces)
+    # extra vertex properties (a scan's confidence) are skipped
+    lines = ["ply", "format ascii 1.0", "element vertex 3", "property float x", "property float y",
+             "property float z", "property float confidence", "element face 1",
+             "property list uchar int vertex_indices", "end_header",
+             "0 0 0 0.5", "1 0 0 0.5", "0 1 0 0.5", "3 0 1 2"]
+    (tmp_path / "c.ply").write_text("\n".join(lines) + "\n")
+    V, F = M.read_ply_triangles(tmp_path / "c.ply")
+    np.testing.assert_array_equal(F, [[0, 1, 2]])
+    assert V.shape == (3, 3)
+    # a quad: left to trimesh, which splits it
+    (tmp_path / "q.ply").write_text("\n".join(lines[:-1]).replace("vertex 3", "vertex 4")
+                                    + "\n1 1 0 0.5\n4 0 1 3 2\n")
+    assert M.read_ply_triangles(tmp_path / "q.ply") is None
+    assert len(M.read_mesh(tmp_path / "q.ply")[0].F) == 2
+    # written: binary little-endian, what trimesh reads back
+    V = rng.random((5, 3))
+    F = np.array([[0, 1, 2], [2, 3, 4]])
+    M.write_mesh(tmp_path / "w.ply", V, F)
+    back = trimesh.load(tmp_path / "w.ply", process=False)
+    np.testing.assert_allclose(back.vertices, V, rtol=1e-6)
+    np.testing.assert_array_equal(back.faces, F)

@@ -87,6 +87,7 @@ def test_bad_inputs_get_one_line(tmp_path, capsys, sphere_off):
     write_off(tmp_path / "flat.off", V, np.array([[0, 1, 1], [0, 0, 2]]))
     assert "triangles" in bad(tmp_path, capsys, str(tmp_path / "flat.off"))
     assert "surface.points" in bad(tmp_path, capsys, str(sphere_off), "--points", "0")
+    assert "tetrahedron" in bad(tmp_path, capsys, str(sphere_off), "--points", "3")
     assert "not found" in bad(tmp_path, capsys, "--height-field", str(tmp_path / "nope.png"), "--height", "5")
     assert "--height" in bad(tmp_path, capsys, "--height-field", str(tmp_path / "junk.ply"))
     assert "mesh file" in bad(tmp_path, capsys)

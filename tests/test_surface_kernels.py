@@ -183,3 +183,61 @@ def test_smooth_obtuse_opens_a_squeezed_vertex():
     V2 = smooth_obtuse(V, F, flat)
     np.testing.assert_allclose(V2[0], 0.0, atol=1e-12)  # the one-ring mean
     np.testing.assert_array_equal(V2[1:], V[1:])  # boundary vertices stay
+
+
+def test_walk_projection_matches_the_search(rng):
+    mesh = M.icosphere(4)
+    st = SurfaceSampler(mesh, np.ones(len(mesh.V)))
+    st.init_random(300)
+    # moves of up to about a cell (0.2 of the radius)
+    P = st.xyz + 0.07 * rng.normal(size=st.xyz.shape)
+    q_walk, f_walk = st.project(P, st.face)
+    q_search, _ = st.project(P)
+    d_walk = np.linalg.norm(q_walk - P, axis=1)
+    d_search = np.linalg.norm(q_search - P, axis=1)
+    # outside a convex surface the distance has one local minimum: the walk finds it
+    out = np.linalg.norm(P, axis=1) > 1.0
+    np.testing.assert_allclose(d_walk[out], d_search[out], rtol=0, atol=1e-12)
+    # inside, each face under the point is a local minimum: the walk stops at one of
+    # nearly the same distance (the faces are 0.06 of the radius wide)
+    assert np.all(d_walk <= d_search + 1e-3)
+    np.testing.assert_allclose(np.linalg.norm(q_walk, axis=1), 1.0, atol=0.01)  # on the sphere
+    # each answer lies on its face
+    a, b, c = (mesh.V[mesh.F[f_walk, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", q_walk - a, n), 0.0, atol=1e-12)
+
+
+def test_walk_projection_falls_back_when_its_steps_run_out(rng, monkeypatch):
+    import lbganim.surface.sampler as S
+
+    mesh = M.icosphere(4)
+    st = SurfaceSampler(mesh, np.ones(len(mesh.V)))
+    P = np.array([[0.0, 0.0, 1.2], [0.0, 0.0, -1.2]])
+    monkeypatch.setattr(S, "WALK_STEPS", 1)
+    q, _ = st.project(P, np.zeros(2, np.int64))  # face 0 is far from both
+    np.testing.assert_allclose(q, [[0, 0, 1], [0, 0, -1]], atol=0.01)
+
+
+def test_grid_neighbours_match_bruteforce(rng):
+    from lbganim.surface.grid import Grid
+
+    P = rng.random((400, 3)) * [1.0, 1.0, 0.05]  # a thin slab, like points on a surface
+    P[10] = P[11]  # coincident points
+    Q = np.vstack([P[:50], rng.normal(size=(30, 3))])  # some queries far outside the points
+    for h, k in ((0.05, 13), (0.3, 1), (0.02, 49)):
+        d2, idx = Grid(P, h).query(Q, k)
+        D = ((Q[:, None] - P[None]) ** 2).sum(-1)
+        np.testing.assert_allclose(d2, np.sort(D, axis=1)[:, :k], rtol=1e-12)
+        np.testing.assert_allclose(np.take_along_axis(D, idx, 1), d2, rtol=1e-12)
+    d2, idx = Grid(P[:3], 0.1).query(Q[:2], 5)  # fewer points than asked for
+    assert (idx[:, 3:] == -1).all() and np.isinf(d2[:, 3:]).all()
+    assert sorted(idx[0, :3]) == [0, 1, 2]
+
+
+def test_face_components_label_separate_parts():
+    a, b = M.icosphere(1), M.icosphere(2)
+    m = M.build(np.vstack([a.V, b.V + 3.0]), np.vstack([a.F, b.F + len(a.V)]))
+    comp = np.empty(len(m.F), np.int64)
+    assert K.face_components(m.face_adj, comp) == 2
+    np.testing.assert_array_equal(comp, np.r_[np.zeros(len(a.F)), np.ones(len(b.F))])

@@ -77,8 +77,10 @@ def run(args) -> int:
         if what == "merged duplicate vertices" and str(args.input).lower().endswith(".stl"):
             continue  # STL stores every triangle's corners separately: merging is the norm
         C.warn(f"{what}: {n}")
-    SP.warmup()
-    bar = _Bar() if C.show_progress(args) else None
+    bar = None
+    if C.show_progress(args):
+        SP.warmup()  # compile or load the kernels before the bar starts
+        bar = _Bar()
     out = SP.remesh(mesh, sp, values=values, callback=bar.update if bar else None)
     if bar:
         bar.close()

@@ -77,6 +77,310 @@ def mean_curvature(mesh: Mesh) -> np.ndarray:
     return H
 
 
+def _boundary_loops(mesh: Mesh):
+    """Boundary vertices with a vertex before and after (a -> b along each boundary edge):
+    (vertices, previous, next), the last two int64 (NV,), -1 off the boundary."""
+    t, k = np.nonzero(mesh.face_adj < 0)
+    a, b = mesh.F[t, k], mesh.F[t, (k + 1) % 3]
+    nxt = np.full(len(mesh.V), -1, np.int64)
+    nxt[a] = b  # boundary edges run a -> b; a manifold boundary vertex has one of each
+    prv = np.full(len(mesh.V), -1, np.int64)
+    prv[b] = a
+    return a[(nxt[a] >= 0) & (prv[a] >= 0)], prv, nxt
+
+
+def _turning(mesh: Mesh, v, prv, nxt, reach):
+    """Turning angle (radians) of the boundary at vertices v between the chords to the
+    vertices ``reach`` steps back and ahead, and the mean chord length."""
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+    e1 = mesh.V[v] - mesh.V[p]
+    e2 = mesh.V[q] - mesh.V[v]
+    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    c = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
+    return np.arccos(np.clip(c, -1, 1)), 0.5 * (l1 + l2)
+
+
+def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
+    """Curvature of the boundary polylines at their vertices, 0 elsewhere: the turning
+    angle between the chords to the vertices ``reach`` steps back and ahead, over the
+    mean chord length (a scanner's jagged boundary is noisy edge by edge). A curved
+    boundary needs points as much as a curved surface does, or the remesh's boundary
+    chords cut its corners."""
+    v, prv, nxt = _boundary_loops(mesh)
+    ang, chord = _turning(mesh, v, prv, nxt, reach)
+    out = np.zeros(len(mesh.V))
+    out[v] = ang / np.maximum(chord, 1e-300)
+    return out
+
+
+def _edges(mesh: Mesh):
+    """The mesh's edges, each once: int64 (NE,), (NE,)."""
+    F = mesh.F
+    a = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    b = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    key = np.unique(np.minimum(a, b) * len(mesh.V) + np.maximum(a, b))
+    return key // len(mesh.V), key % len(mesh.V)
+
+
+def _neighbour_sum(i, j, x, n):
+    """Sum over each vertex's neighbours of x (edges i-j, each once)."""
+    return np.bincount(i, x[j], n) + np.bincount(j, x[i], n)
+
+
+def boundary_vertices(mesh: Mesh) -> np.ndarray:
+    t, k = np.nonzero(mesh.face_adj < 0)
+    return np.unique(np.concatenate([mesh.F[t, k], mesh.F[t, (k + 1) % 3]]))
+
+
+def mean_curvature(mesh: Mesh) -> np.ndarray:
+    """|H| per vertex (float64 (NV,)); boundary vertices take their interior neighbours' mean."""
+    area = np.maximum(mesh.vertex_areas(), 1e-300)
+    hn = _laplace(mesh, mesh.V) / area[:, None]
+    H = 0.5 * np.linalg.norm(hn, axis=1)
+    b = boundary_vertices(mesh)
+    if len(b):
+        # the operator is one-sided on the boundary: borrow from the interior
+        inner = np.ones(len(H), bool)
+        inner[b] = False
+        i, j = _edges(mesh)
+        n = len(H)
+        for _ in range(4):
+            s = _neighbour_sum(i, j, H * inner, n)
+            c = _neighbour_sum(i, j, inner.astype(float), n)
+            fill = b[c[b] > 0]
+            H[fill] = s[fill] / c[fill]
+            inner[fill] = True
+            b = b[c[b] == 0]
+            if not len(b):
+                break
+        H[b] = 0.0
+        H = np.maximum(H, boundary_curvature(mesh))
+    return H
+
+
+def _boundary_loops(mesh: Mesh):
+    """Boundary vertices with a vertex before and after (a -> b along each boundary edge):
+    (vertices, previous, next), the last two int64 (NV,), -1 off the boundary."""
+    t, k = np.nonzero(mesh.face_adj < 0)
+    a, b = mesh.F[t, k], mesh.F[t, (k + 1) % 3]
+    nxt = np.full(len(mesh.V), -1, np.int64)
+    nxt[a] = b  # boundary edges run a -> b; a manifold boundary vertex has one of each
+    prv = np.full(len(mesh.V), -1, np.int64)
+    prv[b] = a
+    return a[(nxt[a] >= 0) & (prv[a] >= 0)], prv, nxt
+
+
+def _turning(mesh: Mesh, v, prv, nxt, reach):
+    """Turning angle (radians) of the boundary at vertices v between the chords to the
+    vertices ``reach`` steps back and ahead, and the mean chord length."""
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+    e1 = mesh.V[v] - mesh.V[p]
+    e2 = mesh.V[q] - mesh.V[v]
+    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    c = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
+    return np.arccos(np.clip(c, -1, 1)), 0.5 * (l1 + l2)
+
+
+def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
+    """Curvature of the boundary polylines at their vertices, 0 elsewhere: the turning
+    angle between the chords to the vertices ``reach`` steps back and ahead, over the
+    mean chord length (a scanner's jagged boundary is noisy edge by edge). A curved
+    boundary needs points as much as a curved surface does, or the remesh's boundary
+    chords cut its corners."""
+    v, prv, nxt = _boundary_loops(mesh)
+    ang, chord = _turning(mesh, v, prv, nxt, reach)
+    out = np.zeros(len(mesh.V))
+    out[v] = ang / np.maximum(chord, 1e-300)
+    return out
+
+
+def boundary_corners(mesh: Mesh, length: float, min_angle: float = 60.0,
+                     max_side_turn: float = 30.0) -> np.ndarray:
+    """Corners of the boundary (int64 vertex indices): vertices where the boundary turns by
+    at least ``min_angle`` degrees while it runs nearly straight (no vertex turning by more
+    than ``max_side_turn`` degrees) for about ``length`` and at least two edges either
+    side: a height field's four corners, not the zigzag of a scan's boundary nor a
+    polygonal hole."""
+    v, prv, nxt = _boundary_loops(mesh)
+    if not len(v):
+        return np.zeros(0, np.int64)
+    edge = float(np.linalg.norm(mesh.V[nxt[v]] - mesh.V[v], axis=1).mean())
+    reach = int(max(2, round(length / max(edge, 1e-300))))
+    a1, _ = _turning(mesh, v, prv, nxt, 1)
+    turn = np.full(len(mesh.V), np.pi)  # off the boundary (an open end): not straight
+    turn[v] = a1
+    cand = a1 >= np.radians(min_angle)
+    side = np.radians(max_side_turn)
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+        cand &= (turn[p] <= side) & (turn[q] <= side)
+    return v[cand]
+
+
+def _edges(mesh: Mesh):
+    """The mesh's edges, each once: int64 (NE,), (NE,)."""
+    F = mesh.F
+    a = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    b = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    key = np.unique(np.minimum(a, b) * len(mesh.V) + np.maximum(a, b))
+    return key // len(mesh.V), key % len(mesh.V)
+
+
+def _neighbour_sum(i, j, x, n):
+    """Sum over each vertex's neighbours of x (edges i-j, each once)."""
+    return np.bincount(i, x[j], n) + np.bincount(j, x[i], n)
+
+
+def boundary_vertices(mesh: Mesh) -> np.ndarray:
+    t, k = np.nonzero(mesh.face_adj < 0)
+    return np.unique(np.concatenate([mesh.F[t, k], mesh.F[t, (k + 1) % 3]]))
+
+
+def mean_curvature(mesh: Mesh) -> np.ndarray:
+    """|H| per vertex (float64 (NV,)); boundary vertices take their interior neighbours' mean."""
+    area = np.maximum(mesh.vertex_areas(), 1e-300)
+    hn = _laplace(mesh, mesh.V) / area[:, None]
+    H = 0.5 * np.linalg.norm(hn, axis=1)
+    b = boundary_vertices(mesh)
+    if len(b):
+        # the operator is one-sided on the boundary: borrow from the interior
+        inner = np.ones(len(H), bool)
+        inner[b] = False
+        i, j = _edges(mesh)
+        n = len(H)
+        for _ in range(4):
+            s = _neighbour_sum(i, j, H * inner, n)
+            c = _neighbour_sum(i, j, inner.astype(float), n)
+            fill = b[c[b] > 0]
+            H[fill] = s[fill] / c[fill]
+            inner[fill] = True
+            b = b[c[b] == 0]
+            if not len(b):
+                break
+        H[b] = 0.0
+        H = np.maximum(H, boundary_curvature(mesh))
+    return H
+
+
+def _boundary_loops(mesh: Mesh):
+    """Boundary vertices with a vertex before and after (a -> b along each boundary edge):
+    (vertices, previous, next), the last two int64 (NV,), -1 off the boundary."""
+    t, k = np.nonzero(mesh.face_adj < 0)
+    a, b = mesh.F[t, k], mesh.F[t, (k + 1) % 3]
+    nxt = np.full(len(mesh.V), -1, np.int64)
+    nxt[a] = b  # boundary edges run a -> b; a manifold boundary vertex has one of each
+    prv = np.full(len(mesh.V), -1, np.int64)
+    prv[b] = a
+    return a[(nxt[a] >= 0) & (prv[a] >= 0)], prv, nxt
+
+
+def _turning(mesh: Mesh, v, prv, nxt, reach):
+    """Turning angle (radians) of the boundary at vertices v between the chords to the
+    vertices ``reach`` steps back and ahead, and the mean chord length."""
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+    e1 = mesh.V[v] - mesh.V[p]
+    e2 = mesh.V[q] - mesh.V[v]
+    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    c = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
+    return np.arccos(np.clip(c, -1, 1)), 0.5 * (l1 + l2)
+
+
+def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
+    """Curvature of the boundary polylines at their vertices, 0 elsewhere: the turning
+    angle between the chords to the vertices ``reach`` steps back and ahead, over the
+    mean chord length (a scanner's jagged boundary is noisy edge by edge). A curved
+    boundary needs points as much as a curved surface does, or the remesh's boundary
+    chords cut its corners."""
+    v, prv, nxt = _boundary_loops(mesh)
+    ang, chord = _turning(mesh, v, prv, nxt, reach)
+    out = np.zeros(len(mesh.V))
+    out[v] = ang / np.maximum(chord, 1e-300)
+    return out
+
+
+def boundary_corners(mesh: Mesh, length: float, min_angle: float = 60.0) -> np.ndarray:
+    """Corners of the boundary (int64 vertex indices): vertices where the boundary turns by
+    at least ``min_angle`` degrees both between its own two edges and between the chords
+    about ``length`` long either side, the most turning within that reach (a height
+    field's four corners; not the edge-by-edge zigzag of a scan's boundary, nor a round
+    hole, which turns gradually)."""
+    v, prv, nxt = _boundary_loops(mesh)
+    if not len(v):
+        return np.zeros(0, np.int64)
+    edge = float(np.linalg.norm(mesh.V[nxt[v]] - mesh.V[v], axis=1).mean())
+    reach = int(max(1, round(length / max(edge, 1e-300))))
+    lim = np.radians(min_angle)
+    a1, _ = _turning(mesh, v, prv, nxt, 1)
+    ar, _ = _turning(mesh, v, prv, nxt, reach)
+    turn = np.zeros(len(mesh.V))
+    turn[v] = ar
+    cand = (a1 >= lim) & (ar >= lim)
+    # the most turning within the reach either side (ties: the lower index)
+    p, q = v.copy(), v.copy()
+    for _ in range(reach):
+        p = np.where(prv[p] >= 0, prv[p], p)
+        q = np.where(nxt[q] >= 0, nxt[q], q)
+        cand &= (turn[v] > turn[p]) | ((turn[v] == turn[p]) & (v <= p))
+        cand &= (turn[v] > turn[q]) | ((turn[v] == turn[q]) & (v <= q))
+    return v[cand]
+
+
+def _edges(mesh: Mesh):
+    """The mesh's edges, each once: int64 (NE,), (NE,)."""
+    F = mesh.F
+    a = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    b = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    key = np.unique(np.minimum(a, b) * len(mesh.V) + np.maximum(a, b))
+    return key // len(mesh.V), key % len(mesh.V)
+
+
+def _neighbour_sum(i, j, x, n):
+    """Sum over each vertex's neighbours of x (edges i-j, each once)."""
+    return np.bincount(i, x[j], n) + np.bincount(j, x[i], n)
+
+
+def boundary_vertices(mesh: Mesh) -> np.ndarray:
+    t, k = np.nonzero(mesh.face_adj < 0)
+    return np.unique(np.concatenate([mesh.F[t, k], mesh.F[t, (k + 1) % 3]]))
+
+
+def mean_curvature(mesh: Mesh) -> np.ndarray:
+    """|H| per vertex (float64 (NV,)); boundary vertices take their interior neighbours' mean."""
+    area = np.maximum(mesh.vertex_areas(), 1e-300)
+    hn = _laplace(mesh, mesh.V) / area[:, None]
+    H = 0.5 * np.linalg.norm(hn, axis=1)
+    b = boundary_vertices(mesh)
+    if len(b):
+        # the operator is one-sided on the boundary: borrow from the interior
+        inner = np.ones(len(H), bool)
+        inner[b] = False
+        i, j = _edges(mesh)
+        n = len(H)
+        for _ in range(4):
+            s = _neighbour_sum(i, j, H * inner, n)
+            c = _neighbour_sum(i, j, inner.astype(float), n)
+            fill = b[c[b] > 0]
+            H[fill] = s[fill] / c[fill]
+            inner[fill] = True
+            b = b[c[b] == 0]
+            if not len(b):
+                break
+        H[b] = 0.0
+        H = np.maximum(H, boundary_curvature(mesh))
+    return H
+
+
 def boundary_curvature(mesh: Mesh, reach: int = 2) -> np.ndarray:
     """Curvature of the boundary polylines at their vertices, 0 elsewhere: the turning
     angle between the chords to the vertices ``reach`` steps back and ahead, over the

@@ -8,7 +8,7 @@ triangles, which numpy reads and writes directly: trimesh parses an ASCII PLY li
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,9 @@ class Mesh:
     """A checked, manifold triangle mesh.
 
     ``face_adj[t, k]`` is the face across edge (F[t, k], F[t, k + 1 mod 3]) or -1 on the
-    boundary; ``vf_start``/``vf_face`` list the faces around each vertex (CSR).
+    boundary; ``vf_start``/``vf_face`` list the faces around each vertex (CSR);
+    ``corners`` (int64) are boundary vertices the remesh must keep (a height field's four
+    corners).
     """
 
     V: np.ndarray
@@ -31,6 +33,7 @@ class Mesh:
     face_adj: np.ndarray
     vf_start: np.ndarray
     vf_face: np.ndarray
+    corners: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def n_boundary_edges(self) -> int:
@@ -331,7 +334,9 @@ def height_field(grey: np.ndarray, height: float) -> Mesh:
     c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
     # (a, b, c) with b = a + x and c = a + y is counter-clockwise seen from +z
     F = np.concatenate([np.column_stack([a, b, c]), np.column_stack([b, d, c])])
-    return build(V, F, check=False)
+    m = build(V, F, check=False)
+    m.corners = np.array([idx[0, 0], idx[0, -1], idx[-1, 0], idx[-1, -1]], np.int64)
+    return m
 
 
 def icosphere(subdivisions: int = 3, radius: float = 1.0) -> Mesh:

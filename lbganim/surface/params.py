@@ -60,6 +60,8 @@ class SurfaceParams(P.ParamGroup):
     boundary_snap: float = P.option(0.1, lo=0.0,
                                     help="on an open mesh, relaxation moves a point onto the boundary "
                                          "when its cell's boundary length exceeds this times sqrt(cell area)")
+    pin_corners: bool = P.option(True, help="keep a height field's four corners: the cell holding "
+                                            "one puts its point there, so the remesh does not cut it off")
     seed: int = P.option(0, lo=0, hi=2**63 - 1, help="random seed (initial points, split jitter)")
 
     def __post_init__(self):

@@ -35,6 +35,8 @@ _L = 1.0e3
 POINTS_PER_FACE = 8
 MIN_POINTS_CAP = 10_000
 MAX_POINTS = 5_000_000
+#: the fewest points of a closed remesh (a tetrahedron)
+MIN_CLOSED_POINTS = 4
 #: corners where three cells meet, at most, per cell (a cell has about 6)
 TRIPLES_CAP = 32
 #: step limit of a projection's walk over the faces (beyond it: the search around the nearest vertices)
@@ -107,6 +109,9 @@ class SurfaceSampler:
         self.history = History()
         self.cells = None
         self.boundary = _boundary_edges(mesh)
+        # the spacing of points at the mean density (hexagonal cells of area target / 1)
+        self.spacing = math.sqrt(2.0 * self.target / math.sqrt(3.0))
+        self.corners = mesh.corners if params.pin_corners else np.zeros(0, np.int64)
 
     def max_points(self) -> int:
         """The most points a run may ask for: far more points than input triangles add no
@@ -120,6 +125,9 @@ class SurfaceSampler:
         if p.initial_points > cap:
             raise LbganimError(f"--initial-points {p.initial_points} is too many ({why})")
         if p.points is not None:
+            if p.points < MIN_CLOSED_POINTS and self.mesh.watertight:
+                raise LbganimError(f"--points {p.points} is too few for a closed surface: the "
+                                   f"smallest closed mesh, a tetrahedron, has {MIN_CLOSED_POINTS}")
             if p.points > cap:
                 raise LbganimError(f"--points {p.points} is too many ({why}): "
                                    "a finer remesh than the input adds no detail")
@@ -199,6 +207,15 @@ class SurfaceSampler:
         # the boundary moments are about the cell's old point
         b = old[rows] + s[rows, K.S_BX:K.S_BZ + 1] / blen[rows, None]
         out[rows] = _closest_on_segments(b, *self.boundary)
+        if len(self.corners):
+            # a boundary corner pins the point of the cell that holds it (the nearest point),
+            # or the remesh would cut the corner off
+            d2, near = Grid(old[rows], self.spacing).query(self.mesh.V[self.corners], 1)
+            d2, near = d2[:, 0], near[:, 0]
+            for c in np.argsort(d2, kind="stable"):
+                if near[c] >= 0 and d2[c] < self.spacing ** 2:
+                    out[rows[near[c]]] = self.mesh.V[self.corners[c]]
+                    near[near == near[c]] = -1  # one corner a point: the nearest
         return out
 
     # -- cells ----------------------------------------------------------------------------
