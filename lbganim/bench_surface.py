@@ -73,7 +73,9 @@ def run(mesh=None, *, points=4750, quick=False, threads=None):
     print(f"\nSurface remeshing: {name}, {len(m.V)} -> {len(out.V)} vertices "
           f"({numba.get_num_threads()} threads, load {os.getloadavg()[0]:.1f})")
     print(f"  read {t1 - t0:.2f} s, density {t2 - t1:.2f} s, sampling + remesh {t3 - t2:.2f} s, "
-          f"write {t4 - t3:.2f} s; total {t4 - t0:.2f} s (target < 5 s), CPU {cpu:.2f} s (all threads)")
+          f"write {t4 - t3:.2f} s; total {t4 - t0:.2f} s, CPU {cpu:.2f} s (all threads; "
+          f"without the imports and the kernels' loading, which the whole command adds: "
+          f"time it with `time lbganim surface MESH --points {points} -o out.ply`)")
     print(f"  iterations: {out.points.lbg_iterations} split/remove until converged, {len(h)} in all; "
           f"remesh: {out.report}")
     row = table1(out.V, out.F, m, samples=50_000 if quick else 200_000)
@@ -84,4 +86,5 @@ def run(mesh=None, *, points=4750, quick=False, threads=None):
     dc = density_correlation(out)
     print(f"  point density vs target density: correlation of logs {dc['correlation']:.3f}, ratio "
           f"median {dc['ratio_median']:.2f} (5-95 %: {dc['ratio_p05']:.2f}-{dc['ratio_p95']:.2f})")
-    return {"seconds": t4 - t0, "iterations": len(h), "table1": row, "density": dc}
+    return {"seconds": t4 - t0, "cpu_seconds": cpu, "iterations": len(h), "table1": row,
+            "density": dc}
