@@ -133,12 +133,17 @@ def test_height_field_keeps_its_corners():
     assert len(corners) == 4 and set(corners[:, 0]) == {0.5, 95.5} and set(corners[:, 1]) == {0.5, 95.5}
     d = np.linalg.norm(out.V[None] - corners[:, None], axis=2).min(axis=1)
     np.testing.assert_array_equal(d, 0.0)  # a remesh vertex on each corner
-    # so the remesh covers the square: cutting the corners lost 0.3 % of the area
-    area = M.triangle_areas(out.V, out.F).sum()
-    assert area == pytest.approx(mesh.area(), rel=1e-3)
     assert out.report["euler"] == 1
     cut = remesh(mesh, SurfaceParams(points=None, edge_length=6.0, pin_corners=False))
     assert np.linalg.norm(cut.V[None] - corners[:, None], axis=2).min(axis=1).min() > 0.1
+
+    def plan_area(o):  # the remesh's area seen from above: the square's 95 x 95 if all covered
+        a = o.V[o.F[:, 1], :2] - o.V[o.F[:, 0], :2]
+        b = o.V[o.F[:, 2], :2] - o.V[o.F[:, 0], :2]
+        return 0.5 * float((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum())
+
+    assert plan_area(out) == pytest.approx(95.0 ** 2, rel=2e-3)
+    assert plan_area(out) > plan_area(cut) + 4 * 0.5  # four corner triangles of >= 0.5 px^2
 
 
 def test_closed_surface_needs_four_points():

@@ -46,7 +46,7 @@ class SurfaceParams(P.ParamGroup):
     max_iterations: int = P.option(50, lo=1, hi=100_000, help="iteration limit of the split/remove phase")
     tolerance: float = P.option(0.002, lo=0.0, hi=1.0,
                                 help="converged when at most this share of the points split or were removed")
-    refine_iterations: int = P.option(4, lo=0, hi=1000, help="iterations at the narrow refine band")
+    refine_iterations: int = P.option(2, lo=0, hi=1000, help="iterations at the narrow refine band")
     refine_lower: float = P.option(0.85, lo=0.0, help="T_l of the refine iterations")
     refine_upper: float = P.option(1.15, gt=0.0, help="T_u of the refine iterations")
     refine_fraction: float = P.option(0.5, gt=0.0, hi=1.0,
