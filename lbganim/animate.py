@@ -242,21 +242,26 @@ class Animator:
 
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
         from .flow import sample_flow
+        from .motion import supported_flow
 
         prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
         needs_frames = getattr(self.flow, "needs_frames", True)
+        use_active = ap.active_set and self.grid is not None
         if needs_frames:
             if flow is None:
                 flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
                 t["flow"] = time.perf_counter() - t0
             t1 = time.perf_counter()
+            if use_active and ap.motion_noise > 0:
+                # the flow where the frames show no change is noise (lbganim.motion)
+                flow = supported_flow(self.prev_grey_u8, grey_u8, flow, noise=ap.motion_noise,
+                                      grow=ap.motion_grow * self.grid.spacing)
             disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
         else:
             t1 = t0
             disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
-        use_active = ap.active_set and self.grid is not None
         if use_active:
             # sub-threshold flow is noise in still areas: those dots do not move at all
             disp[np.hypot(disp[:, 0], disp[:, 1]) < ap.flow_threshold] = 0.0
@@ -297,6 +302,8 @@ class Animator:
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
+        if use_active and ap.snap:
+            _snap(res.xy, res.id, start_xy, start_ids, ap.move_threshold * self.grid.spacing)
         if use_active:
             self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
                                         ap.move_threshold * self.grid.spacing)
@@ -333,6 +340,29 @@ class Animator:
                         float(ap.tone_tolerance), float(ap.tone_gain))
 
         return adjust
+
+
+def _match(ids0, ids1):
+    """(found bool (len(ids1),), index into ids0 of each found id)."""
+    order = np.argsort(ids0, kind="stable")
+    sid = ids0[order]
+    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
+    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    return found, order[pos[found]]
+
+
+def _snap(xy1, ids1, xy0, ids0, threshold):
+    """Dots of ``xy1`` (in place) that moved by less than ``threshold`` from where they
+    started the frame (``xy0``, the same ids) return there: a Lloyd step of a settled
+    area moves its dots by a few hundredths of a spacing, back and forth from frame to
+    frame, which is flicker and no better a picture."""
+    found, src = _match(ids0, ids1)
+    if not found.any():
+        return
+    idx = np.flatnonzero(found)
+    d = xy1[idx] - xy0[src]
+    small = np.hypot(d[:, 0], d[:, 1]) < threshold
+    xy1[idx[small]] = xy0[src[small]]
 
 
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:

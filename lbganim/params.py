@@ -215,7 +215,7 @@ class AnimateParams(ParamGroup):
     frame_fraction: float = option(1.0, gt=0.0, hi=1.0,
                                    help="share of the band's split/remove candidates that change per "
                                         "frame iteration (a seeded coin per cell)")
-    tone_tolerance: float = option(0.08, lo=0.0, hi=1.0,
+    tone_tolerance: float = option(0.05, lo=0.0, hi=1.0,
                                    help="births/deaths where a neighbourhood's mass/ink ratio is off by "
                                         "more than this (the tone follows the content)")
     tone_gain: float = option(0.5, lo=0.0, hi=1.0,
@@ -227,6 +227,15 @@ class AnimateParams(ParamGroup):
                                          "every frame)")
     flow_threshold: float = option(0.25, lo=0.0, hi=100.0,
                                    help="flow below this many pixels is noise: the dots stay put")
+    motion_noise: float = option(0.024, lo=0.0, hi=1.0,
+                                 help="grey change (0..1, blurred over 1.5 px) between two frames below "
+                                      "which a place did not move: the flow there is noise and the dots "
+                                      "stay (0: follow the flow everywhere)")
+    motion_grow: float = option(1.0, lo=0.0, hi=20.0,
+                                help="the flow is kept this many dot spacings around the places that changed "
+                                     "(the uniform inside of a moving object)")
+    snap: bool = option(True, help="a dot whose frame iterations moved it less than move_threshold "
+                                   "returns to where the flow put it (converged areas keep still)")
     change_threshold: float = option(0.03, gt=0.0, hi=1.0,
                                      help="grey change (0..1, averaged over half a dot spacing) since a "
                                           "place was last worked on that makes it active")
