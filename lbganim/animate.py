@@ -271,6 +271,8 @@ class Animator:
         cells = None
         if use_active:
             cflow = self.grid.coarse_flow(flow, None if needs_frames else self.flow, index - 1)
+            if ap.tone_wake > 0:
+                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(grey_u8)])
             cells = self.grid.mark(grey_u8, cflow, self.unsettled, flow_threshold=ap.flow_threshold,
                                    change_threshold=ap.change_threshold, grow=ap.active_grow)
         t["advect"] = time.perf_counter() - t1
@@ -311,6 +313,26 @@ class Animator:
         done = sum(st.history.points)
         return FrameResult(index, res, advected=int(keep.sum()), timings=t,
                            recomputed=st.cells_computed / done if done else 0.0, active=n_active)
+
+    def _tone_changed(self, grey_u8) -> np.ndarray:
+        """Centres of the grid cells whose darkness moved by more than ``tone_wake`` of
+        itself since they were last worked on. The grid's own test is a grey change
+        (``change_threshold`` 0.03), which on a light floor of darkness 0.2 is a 15 %
+        change of tone: a slow exposure drift of 0.01-0.016 grey on a static-camera
+        clip went unseen and left the floor's ink 5-8 % off (three quarters of the
+        excess tone error over a still's, at frame 80, in places never worked on)."""
+        grid = self.grid
+        if grid.reference is None:
+            return np.zeros((0, 2))
+        if self._lut is None:
+            from .density import darkness_table
+
+            self._lut = darkness_table(self.dp)
+        levels = np.arange(256, dtype=np.float32) / 255.0
+        now = np.interp(grid.coarse(grey_u8), levels, self._lut)
+        then = np.interp(grid.reference, levels, self._lut)
+        off = np.abs(now - then) > self.ap.tone_wake * then
+        return grid.centres()[off.ravel()]
 
     def _tone_adjust(self, st: Stippler):
         """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``

@@ -223,6 +223,10 @@ class AnimateParams(ParamGroup):
                                    "(0: no tone-driven births and deaths)")
     tone_radius: float = option(1.75, gt=0.0, hi=20.0,
                                 help="blur of the regional tone, in dot spacings")
+    tone_wake: float = option(0.08, lo=0.0, hi=1.0,
+                              help="a place whose darkness changed by more than this share of itself "
+                                   "since it was last worked on is worked on (0: the grey change test "
+                                   "alone)")
     active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
                                          "every frame)")
     flow_threshold: float = option(0.25, lo=0.0, hi=100.0,

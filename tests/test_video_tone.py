@@ -334,3 +334,31 @@ def test_long_slow_motion_does_not_drift():
     assert max(ratios) <= 1.5 and np.mean(ratios) <= 1.25, ratios
     first, last = np.mean(errors[10:60]), np.mean(errors[-50:])
     assert last <= 1.1 * first, (first, last)
+
+
+
+def test_slow_exposure_drift_on_a_static_camera_is_followed():
+    """A static camera whose exposure drifts slowly (the light picture 0.03 lighter over
+    80 frames, 0.0004 a frame: always below the grid's grey-change test) and whose flow
+    is zero: the ink follows the tone, and the error against stills does not grow as
+    the drift goes on. (Unseen, such a drift on a static-camera clip left the floor's
+    ink 5-8 % off and the tone error rising with the frames; here it rose from 2.3x a
+    still's at frame 20 to 4.2x at frame 50.) Until the change adds up to ``tone_wake``
+    nothing is worked on, so the early frames are a few percent off everywhere, which
+    on a light picture is 2x a still's error."""
+    n, w, h = 80, 128, 96
+    sp = StippleParams(size=3.5)
+    pic = smooth(8, h=h, w=w, lo=0.72, hi=0.9)
+    frames = [u8(pic + 0.03 * t / (n - 1)) for t in range(n)]
+    flows = ExactFlow([np.zeros((h, w, 2), np.float32)] * n)
+    results = run(frames, flows, sp=sp)
+    ratios, counts = [], []
+    for t in (20, 50, n - 1):
+        rho = rho_of(frames[t])
+        r, still = ratio_to_still(results[t].result, rho, sp)
+        ratios.append(r)
+        counts.append((len(results[t].result.xy), len(still["xy"])))
+    # the picture lost about 15 % of its ink: so did the dots, as a still's count says
+    last, still_count = counts[-1]
+    assert abs(last - still_count) <= 0.05 * still_count, counts
+    assert ratios[1] <= ratios[0] and ratios[2] <= ratios[0], ratios
