@@ -9,11 +9,12 @@ iterations, which is flicker the input does not have (measured: advecting the do
 exactly by that flow scores 1.7x the input's flow-compensated tone flicker; leaving
 them where they are 1.2x).
 
-Motion is only real where the frames differ: a place whose grey did not change by more
-than the noise, and that is not next to one that did, did not move (or is so uniform
-that moving its dots would change nothing). :func:`supported_flow` zeroes the flow
-there; it keeps it where the grey changed, grown by a fraction of a dot spacing so the
-uniform inside of a moving object travels with its edges.
+Motion is only real where the frames show it: a place whose grey did not change by
+more than the noise, or changed in a way the flow does not explain, and that is not
+next to one that did, did not move (or is so uniform that moving its dots would change
+nothing). :func:`supported_flow` zeroes the flow there; it keeps it where the motion
+is seen, grown by a fraction of a dot spacing so the uniform inside of a moving object
+travels with its edges.
 """
 from __future__ import annotations
 
@@ -22,20 +23,29 @@ import math
 import numpy as np
 
 
-def changed(prev_u8: np.ndarray, next_u8: np.ndarray, *, noise: float) -> np.ndarray:
-    """Bool (H, W): where the grey changed by more than ``noise`` (0..1) between two
-    uint8 frames, after a blur of 1.5 px (single-pixel sensor and coding noise)."""
+def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float) -> np.ndarray:
+    """Bool (H, W): where the frames show the motion of ``flow`` (blurred over 1.5 px):
+    the grey changed by more than ``noise`` (0..1), or the flow explains the change
+    (the frames after compensation differ by less than half as much as without it: a
+    smooth picture panning by a fraction of a pixel changes by less than the noise,
+    but exactly as the flow says). Where neither holds the change is sensor and coding
+    noise, which no flow explains."""
     import cv2
 
-    d = cv2.absdiff(prev_u8, next_u8).astype(np.float32)
-    d = cv2.GaussianBlur(d, (0, 0), 1.5)
-    return d > noise * 255.0
+    a = prev_u8.astype(np.float32)
+    h, w = a.shape
+    gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    warped = cv2.remap(next_u8, gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    e0 = cv2.GaussianBlur(np.abs(next_u8.astype(np.float32) - a), (0, 0), 1.5)
+    ef = cv2.GaussianBlur(np.abs(warped - a), (0, 0), 1.5)
+    return (e0 > noise * 255.0) | ((ef < 0.5 * e0) & (e0 > 1.0))
 
 
 def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
                    grow: float) -> np.ndarray:
-    """float32 (H, W, 2): ``flow`` where the frames changed (see :func:`changed`), grown
-    by ``grow`` pixels; 0 elsewhere. ``flow`` (H, W, 2) is not modified.
+    """float32 (H, W, 2): ``flow`` where the frames show motion (see :func:`supported`),
+    grown by ``grow`` pixels; 0 elsewhere. ``flow`` (H, W, 2) is not modified.
 
     With ``noise`` 0 the flow is returned as it is.
     """
@@ -43,7 +53,7 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
 
     if noise <= 0:
         return flow
-    m = changed(prev_u8, next_u8, noise=noise).astype(np.uint8)
+    m = supported(prev_u8, next_u8, flow, noise=noise).astype(np.uint8)
     if grow >= 0.5:
         k = int(math.ceil(grow))
         yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
