@@ -7,6 +7,11 @@ on its *active set* (:mod:`lbganim.active`): the cells where the picture moved o
 changed, or the previous frame left something unsettled, and their neighbours. The
 other dots stay exactly where they are and their cells are not computed.
 
+The flow is kept only where the frames show motion (:mod:`lbganim.motion`: a fast
+flow's noise and its halos around moving objects would shake the still dots), and a dot
+that the frame's iterations moved by less than ``move_threshold`` returns to where the
+flow put it, so settled areas keep still.
+
 Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
 mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
 where the *regional* tone is off (:mod:`lbganim.tone`): where a neighbourhood's mass
@@ -390,13 +395,10 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
     """Where a frame's iterations changed something: dots born or moved by more than
     ``threshold`` (final positions) and dots removed (their start positions)."""
-    order = np.argsort(ids0, kind="stable")
-    sid = ids0[order]
-    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
-    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    found, src = _match(ids0, ids1)
     moved = ~found
     if found.any():
-        d = xy1[found] - xy0[order][pos[found]]
+        d = xy1[found] - xy0[src]
         moved[found] = np.hypot(d[:, 0], d[:, 1]) > threshold
     dead = ~np.isin(ids0, ids1)
     return np.concatenate([xy1[moved], xy0[dead]])

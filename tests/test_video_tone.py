@@ -244,6 +244,38 @@ def test_grid_marks_changes_since_last_worked_on():
         grid.cell_of(np.array([[48.0, 36.0]]))].all()
 
 
+def test_flow_kept_only_where_the_frames_show_motion(rng):
+    """lbganim.motion: noise flow over a still picture is dropped; a moving disc keeps its
+    flow (and a rim of ``grow`` px); a smooth pan below the noise keeps it where the flow
+    explains the change."""
+    from lbganim.motion import supported_flow
+
+    w, h = 96, 72
+    pic = smooth(9, h=h, w=w, lo=0.6, hi=0.9)
+    noise = (rng.random((h, w, 2)).astype(np.float32) - 0.5) * 1.5
+    a = u8(pic * (1 - 0.8 * disc(30, 36, 6, h, w)))
+    b = u8(pic * (1 - 0.8 * disc(33, 36, 6, h, w)))
+    flow = noise.copy()
+    flow += disc(30, 36, 8, h, w)[..., None] * np.array([3.0, 0.0], np.float32)
+    before = flow.copy()
+    out = supported_flow(a, b, flow, noise=0.024, grow=2.0)
+    assert np.array_equal(flow, before)  # the caller's flow is not modified
+    far = disc(30, 36, 14, h, w) == 0
+    assert (out[far] == 0).all()  # noise over the still picture: dropped
+    assert np.array_equal(out[36, 30], flow[36, 30])  # the disc moves
+    # identical frames: nothing moved
+    assert not supported_flow(a, a, flow, noise=0.024, grow=2.0).any()
+    # a smooth picture panning 0.4 px a frame changes by less than the noise, as the flow says
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    g0 = 0.5 + 0.3 * np.sin(x / 9.0)
+    g1 = 0.5 + 0.3 * np.sin((x - 0.4) / 9.0)
+    pan = np.zeros((h, w, 2), np.float32)
+    pan[..., 0] = 0.4
+    kept = supported_flow(u8(g0), u8(g1), pan, noise=0.024, grow=0.0)[..., 0] == 0.4
+    assert kept.mean() > 0.5
+    assert supported_flow(a, b, flow, noise=0.0, grow=2.0) is flow  # 0: the flow as it is
+
+
 # --------------------------------------------------------------------------------------------------
 # tone follows the content
 # --------------------------------------------------------------------------------------------------
