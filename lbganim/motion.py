@@ -23,13 +23,15 @@ import math
 import numpy as np
 
 
-def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float) -> np.ndarray:
+def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
+              explain_sigma: float = 6.0) -> np.ndarray:
     """Bool (H, W): where the frames show the motion of ``flow`` (blurred over 1.5 px):
     the grey changed by more than ``noise`` (0..1), or the flow explains the change
     (the frames after compensation differ by less than half as much as without it: a
     smooth picture panning by a fraction of a pixel changes by less than the noise,
     but exactly as the flow says). Where neither holds the change is sensor and coding
-    noise, which no flow explains."""
+    noise, which no flow explains. The second test is over a Gaussian window of
+    ``explain_sigma`` px."""
     import cv2
 
     a = prev_u8.astype(np.float32)
@@ -37,9 +39,14 @@ def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noi
     gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
     warped = cv2.remap(next_u8, gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
                        borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    e0 = cv2.GaussianBlur(np.abs(next_u8.astype(np.float32) - a), (0, 0), 1.5)
-    ef = cv2.GaussianBlur(np.abs(warped - a), (0, 0), 1.5)
-    return (e0 > noise * 255.0) | ((ef < 0.5 * e0) & (e0 > 1.0))
+    d0 = np.abs(next_u8.astype(np.float32) - a)
+    e0 = cv2.GaussianBlur(d0, (0, 0), 1.5)
+    # explained changes are judged over a wider window: pixel by pixel the test is
+    # patchy on textured footage in motion, and dots whose neighbours move while they
+    # stay collide (id survival on a forward-driving clip fell from 0.98 to 0.95)
+    w0 = cv2.GaussianBlur(d0, (0, 0), explain_sigma)
+    wf = cv2.GaussianBlur(np.abs(warped - a), (0, 0), explain_sigma)
+    return (e0 > noise * 255.0) | ((wf < 0.5 * w0) & (w0 > 0.25))
 
 
 def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
@@ -53,7 +60,7 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
 
     if noise <= 0:
         return flow
-    m = supported(prev_u8, next_u8, flow, noise=noise).astype(np.uint8)
+    m = supported(prev_u8, next_u8, flow, noise=noise, explain_sigma=max(grow, 1.5)).astype(np.uint8)
     if grow >= 0.5:
         k = int(math.ceil(grow))
         yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
