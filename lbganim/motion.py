@@ -25,25 +25,25 @@ import numpy as np
 
 def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
               explain_sigma: float = 6.0) -> np.ndarray:
-    """Bool (H, W): where the frames show the motion of ``flow`` (blurred over 1.5 px):
-    the grey changed by more than ``noise`` (0..1), or the flow explains the change
-    (the frames after compensation differ by less than half as much as without it: a
-    smooth picture panning by a fraction of a pixel changes by less than the noise,
-    but exactly as the flow says). Where neither holds the change is sensor and coding
-    noise, which no flow explains. The second test is over a Gaussian window of
-    ``explain_sigma`` px."""
+    """Bool (H, W): where the frames show the motion of ``flow`` (H, W, 2), pixel units of
+    the frames: the grey changed by more than ``noise`` (0..1) after a blur of 1.5 px, or
+    the flow explains the change (the frames after compensation differ by less than half
+    as much as without it, over a Gaussian window of ``explain_sigma`` px: a smooth
+    picture panning by a fraction of a pixel changes by less than the noise, but exactly
+    as the flow says). Where neither holds the change is sensor and coding noise, which no
+    flow explains. Explained changes are judged over a window: pixel by pixel the test is
+    patchy on textured footage in motion, and dots whose neighbours move while they stay
+    collide (id survival on a forward-driving clip fell from 0.98 to 0.95)."""
     import cv2
 
     a = prev_u8.astype(np.float32)
     h, w = a.shape
     gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    flow = np.asarray(flow, np.float32)
     warped = cv2.remap(next_u8, gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
                        borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
     d0 = np.abs(next_u8.astype(np.float32) - a)
     e0 = cv2.GaussianBlur(d0, (0, 0), 1.5)
-    # explained changes are judged over a wider window: pixel by pixel the test is
-    # patchy on textured footage in motion, and dots whose neighbours move while they
-    # stay collide (id survival on a forward-driving clip fell from 0.98 to 0.95)
     w0 = cv2.GaussianBlur(d0, (0, 0), explain_sigma)
     wf = cv2.GaussianBlur(np.abs(warped - a), (0, 0), explain_sigma)
     return (e0 > noise * 255.0) | ((wf < 0.5 * w0) & (w0 > 0.25))
@@ -54,19 +54,29 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
     """float32 (H, W, 2): ``flow`` where the frames show motion (see :func:`supported`),
     grown by ``grow`` pixels; 0 elsewhere. ``flow`` (H, W, 2) is not modified.
 
-    With ``noise`` 0 the flow is returned as it is.
+    The test runs at half the resolution (a quarter of the work: at 1280x720 it cost
+    100 ms a frame at full resolution); with ``noise`` 0 the flow is returned as it is.
     """
     import cv2
 
     if noise <= 0:
         return flow
-    m = supported(prev_u8, next_u8, flow, noise=noise, explain_sigma=max(grow, 1.5)).astype(np.uint8)
-    if grow >= 0.5:
-        k = int(math.ceil(grow))
+    h, w = prev_u8.shape
+    s = 2 if min(h, w) >= 32 else 1
+    if s > 1:
+        size = ((w + 1) // 2, (h + 1) // 2)
+        a = cv2.resize(prev_u8, size, interpolation=cv2.INTER_AREA)
+        b = cv2.resize(next_u8, size, interpolation=cv2.INTER_AREA)
+        f = cv2.resize(flow, size, interpolation=cv2.INTER_AREA) * np.float32(1.0 / s)
+    else:
+        a, b, f = prev_u8, next_u8, flow
+    m = supported(a, b, f, noise=noise, explain_sigma=max(grow, 1.5) / s).astype(np.uint8)
+    r = grow / s
+    if r >= 0.5:
+        k = int(math.ceil(r))
         yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
-        disc = ((xx * xx + yy * yy) <= grow * grow + 1e-9).astype(np.uint8)
+        disc = ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
         m = cv2.dilate(m, disc)
-    out = np.zeros_like(flow)
-    keep = m.astype(bool)
-    out[keep] = flow[keep]
-    return out
+    if s > 1:
+        m = cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST)
+    return flow * m[..., None].astype(np.float32)

@@ -260,7 +260,7 @@ def test_flow_kept_only_where_the_frames_show_motion(rng):
     before = flow.copy()
     out = supported_flow(a, b, flow, noise=0.024, grow=2.0)
     assert np.array_equal(flow, before)  # the caller's flow is not modified
-    far = disc(30, 36, 14, h, w) == 0
+    far = disc(31, 36, 18, h, w) == 0  # beyond the change, its growth and the half-resolution test
     assert (out[far] == 0).all()  # noise over the still picture: dropped
     assert np.array_equal(out[36, 30], flow[36, 30])  # the disc moves
     # identical frames: nothing moved
