@@ -7,6 +7,11 @@ on its *active set* (:mod:`lbganim.active`): the cells where the picture moved o
 changed, or the previous frame left something unsettled, and their neighbours. The
 other dots stay exactly where they are and their cells are not computed.
 
+The flow is kept only where the frames show motion (:mod:`lbganim.motion`: a fast
+flow's noise and its halos around moving objects would shake the still dots), and a dot
+that the frame's iterations moved by less than ``move_threshold`` returns to where the
+flow put it, so settled areas keep still.
+
 Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
 mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
 where the *regional* tone is off (:mod:`lbganim.tone`): where a neighbourhood's mass
@@ -237,21 +242,26 @@ class Animator:
 
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
         from .flow import sample_flow
+        from .motion import supported_flow
 
         prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
         needs_frames = getattr(self.flow, "needs_frames", True)
+        use_active = ap.active_set and self.grid is not None
         if needs_frames:
             if flow is None:
                 flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
                 t["flow"] = time.perf_counter() - t0
             t1 = time.perf_counter()
+            if use_active and ap.motion_noise > 0:
+                # the flow where the frames show no change is noise (lbganim.motion)
+                flow = supported_flow(self.prev_grey_u8, grey_u8, flow, noise=ap.motion_noise,
+                                      grow=ap.motion_grow * self.grid.spacing)
             disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
         else:
             t1 = t0
             disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
-        use_active = ap.active_set and self.grid is not None
         if use_active:
             # sub-threshold flow is noise in still areas: those dots do not move at all
             disp[np.hypot(disp[:, 0], disp[:, 1]) < ap.flow_threshold] = 0.0
@@ -261,6 +271,8 @@ class Animator:
         cells = None
         if use_active:
             cflow = self.grid.coarse_flow(flow, None if needs_frames else self.flow, index - 1)
+            if ap.tone_wake > 0:
+                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(grey_u8)])
             cells = self.grid.mark(grey_u8, cflow, self.unsettled, flow_threshold=ap.flow_threshold,
                                    change_threshold=ap.change_threshold, grow=ap.active_grow)
         t["advect"] = time.perf_counter() - t1
@@ -294,6 +306,8 @@ class Animator:
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.step_counter = st.step_counter
+        if use_active and ap.snap:
+            _snap(res.xy, res.id, start_xy, start_ids, ap.move_threshold * self.grid.spacing)
         if use_active:
             self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
                                         ap.move_threshold * self.grid.spacing)
@@ -301,6 +315,26 @@ class Animator:
         done = sum(st.history.points)
         return FrameResult(index, res, advected=int(keep.sum()), timings=t,
                            recomputed=st.cells_computed / done if done else 0.0, active=n_active)
+
+    def _tone_changed(self, grey_u8) -> np.ndarray:
+        """Centres of the grid cells whose darkness moved by more than ``tone_wake`` of
+        itself since they were last worked on. The grid's own test is a grey change
+        (``change_threshold`` 0.03), which on a light floor of darkness 0.2 is a 15 %
+        change of tone: a slow exposure drift of 0.01-0.016 grey on a static-camera
+        clip went unseen and left the floor's ink 5-8 % off (three quarters of the
+        excess tone error over a still's, at frame 80, in places never worked on)."""
+        grid = self.grid
+        if grid.reference is None:
+            return np.zeros((0, 2))
+        if self._lut is None:
+            from .density import darkness_table
+
+            self._lut = darkness_table(self.dp)
+        levels = np.arange(256, dtype=np.float32) / 255.0
+        now = np.interp(grid.coarse(grey_u8), levels, self._lut)
+        then = np.interp(grid.reference, levels, self._lut)
+        off = np.abs(now - then) > self.ap.tone_wake * then
+        return grid.centres()[off.ravel()]
 
     def _tone_adjust(self, st: Stippler):
         """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``
@@ -330,6 +364,29 @@ class Animator:
                         float(ap.tone_tolerance), float(ap.tone_gain))
 
         return adjust
+
+
+def _match(ids0, ids1):
+    """(found bool (len(ids1),), index into ids0 of each found id)."""
+    order = np.argsort(ids0, kind="stable")
+    sid = ids0[order]
+    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
+    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
+    return found, order[pos[found]]
+
+
+def _snap(xy1, ids1, xy0, ids0, threshold):
+    """Dots of ``xy1`` (in place) that moved by less than ``threshold`` from where they
+    started the frame (``xy0``, the same ids) return there: a Lloyd step of a settled
+    area moves its dots by a few hundredths of a spacing, back and forth from frame to
+    frame, which is flicker and no better a picture."""
+    found, src = _match(ids0, ids1)
+    if not found.any():
+        return
+    idx = np.flatnonzero(found)
+    d = xy1[idx] - xy0[src]
+    small = np.hypot(d[:, 0], d[:, 1]) < threshold
+    xy1[idx[small]] = xy0[src[small]]
 
 
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:

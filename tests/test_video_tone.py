@@ -248,6 +248,38 @@ def test_grid_marks_changes_since_last_worked_on():
         grid.cell_of(np.array([[48.0, 36.0]]))].all()
 
 
+def test_flow_kept_only_where_the_frames_show_motion(rng):
+    """lbganim.motion: noise flow over a still picture is dropped; a moving disc keeps its
+    flow (and a rim of ``grow`` px); a smooth pan below the noise keeps it where the flow
+    explains the change."""
+    from lbganim.motion import supported_flow
+
+    w, h = 96, 72
+    pic = smooth(9, h=h, w=w, lo=0.6, hi=0.9)
+    noise = (rng.random((h, w, 2)).astype(np.float32) - 0.5) * 1.5
+    a = u8(pic * (1 - 0.8 * disc(30, 36, 6, h, w)))
+    b = u8(pic * (1 - 0.8 * disc(33, 36, 6, h, w)))
+    flow = noise.copy()
+    flow += disc(30, 36, 8, h, w)[..., None] * np.array([3.0, 0.0], np.float32)
+    before = flow.copy()
+    out = supported_flow(a, b, flow, noise=0.024, grow=2.0)
+    assert np.array_equal(flow, before)  # the caller's flow is not modified
+    far = disc(31, 36, 18, h, w) == 0  # beyond the change, its growth and the half-resolution test
+    assert (out[far] == 0).all()  # noise over the still picture: dropped
+    assert np.array_equal(out[36, 30], flow[36, 30])  # the disc moves
+    # identical frames: nothing moved
+    assert not supported_flow(a, a, flow, noise=0.024, grow=2.0).any()
+    # a smooth picture panning 0.4 px a frame changes by less than the noise, as the flow says
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    g0 = 0.5 + 0.3 * np.sin(x / 9.0)
+    g1 = 0.5 + 0.3 * np.sin((x - 0.4) / 9.0)
+    pan = np.zeros((h, w, 2), np.float32)
+    pan[..., 0] = 0.4
+    kept = supported_flow(u8(g0), u8(g1), pan, noise=0.024, grow=0.0)[..., 0] == 0.4
+    assert kept.mean() > 0.5
+    assert supported_flow(a, b, flow, noise=0.0, grow=2.0) is flow  # 0: the flow as it is
+
+
 # --------------------------------------------------------------------------------------------------
 # tone follows the content
 # --------------------------------------------------------------------------------------------------
@@ -338,3 +370,31 @@ def test_long_slow_motion_does_not_drift():
     assert max(ratios) <= 1.5 and np.mean(ratios) <= 1.25, ratios
     first, last = np.mean(errors[10:60]), np.mean(errors[-50:])
     assert last <= 1.1 * first, (first, last)
+
+
+
+def test_slow_exposure_drift_on_a_static_camera_is_followed():
+    """A static camera whose exposure drifts slowly (the light picture 0.03 lighter over
+    80 frames, 0.0004 a frame: always below the grid's grey-change test) and whose flow
+    is zero: the ink follows the tone, and the error against stills does not grow as
+    the drift goes on. (Unseen, such a drift on a static-camera clip left the floor's
+    ink 5-8 % off and the tone error rising with the frames; here it rose from 2.3x a
+    still's at frame 20 to 4.2x at frame 50.) Until the change adds up to ``tone_wake``
+    nothing is worked on, so the early frames are a few percent off everywhere, which
+    on a light picture is 2x a still's error."""
+    n, w, h = 80, 128, 96
+    sp = StippleParams(size=3.5)
+    pic = smooth(8, h=h, w=w, lo=0.72, hi=0.9)
+    frames = [u8(pic + 0.03 * t / (n - 1)) for t in range(n)]
+    flows = ExactFlow([np.zeros((h, w, 2), np.float32)] * n)
+    results = run(frames, flows, sp=sp)
+    ratios, counts = [], []
+    for t in (20, 50, n - 1):
+        rho = rho_of(frames[t])
+        r, still = ratio_to_still(results[t].result, rho, sp)
+        ratios.append(r)
+        counts.append((len(results[t].result.xy), len(still["xy"])))
+    # the picture lost about 15 % of its ink: so did the dots, as a still's count says
+    last, still_count = counts[-1]
+    assert abs(last - still_count) <= 0.05 * still_count, counts
+    assert ratios[1] <= ratios[0] and ratios[2] <= ratios[0], ratios
