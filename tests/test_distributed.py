@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -234,7 +235,12 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     capsys.readouterr()
     assert main(args[:-1] + ["--resume"]) == 0
     said = capsys.readouterr().out
-    assert "2 frames stippled" in said and f"{n - 2} resumed" in said, said
+    # the finished frames are not stippled again (nor touched); only the two deleted ones
+    # are. The count said is that of the shot run whose result Dask took: under load it
+    # may run a shot twice at once, and a run that starts after the other wrote frame 13
+    # stipples only frame 14 (the files are the same either way, checked below)
+    m = re.search(r"(\d+) frames stippled in \d+ shot\(s\), (\d+) resumed", said)
+    assert m and int(m[1]) in (1, 2) and int(m[1]) + int(m[2]) == n, said
     assert {p.name: p.stat().st_mtime_ns for p in pts.glob("frame_*.npz") if p.name in kept} == kept
     assert_render_equal(reference, out, pts, "a", n)
 
