@@ -366,24 +366,18 @@ class Animator:
         return adjust
 
 
-def _match(ids0, ids1):
-    """(found bool (len(ids1),), index into ids0 of each found id)."""
-    order = np.argsort(ids0, kind="stable")
-    sid = ids0[order]
-    pos = np.clip(np.searchsorted(sid, ids1), 0, max(len(sid) - 1, 0))
-    found = (sid[pos] == ids1) if len(sid) else np.zeros(len(ids1), bool)
-    return found, order[pos[found]]
-
-
 def _snap(xy1, ids1, xy0, ids0, threshold):
     """Dots of ``xy1`` (in place) that moved by less than ``threshold`` from where they
     started the frame (``xy0``, the same ids) return there: a Lloyd step of a settled
     area moves its dots by a few hundredths of a spacing, back and forth from frame to
     frame, which is flicker and no better a picture."""
-    found, src = _match(ids0, ids1)
-    if not found.any():
+    from .kernels.frame import slots
+
+    where, _ = slots(np.ascontiguousarray(ids0, np.int64), np.ascontiguousarray(ids1, np.int64))
+    idx = np.flatnonzero(where >= 0)
+    if not len(idx):
         return
-    idx = np.flatnonzero(found)
+    src = where[idx]
     d = xy1[idx] - xy0[src]
     small = np.hypot(d[:, 0], d[:, 1]) < threshold
     xy1[idx[small]] = xy0[src[small]]

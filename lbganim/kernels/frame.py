@@ -13,18 +13,24 @@ from ._jit import jit
 _DENSE = 16
 
 
+@jit(inline="always")
+def _id_span(ids):
+    """(smallest id, largest - smallest + 1) of a non-empty int64 array."""
+    lo = ids[0]
+    hi = ids[0]
+    for k in range(ids.shape[0]):
+        lo = min(lo, ids[k])
+        hi = max(hi, ids[k])
+    return lo, hi - lo + 1
+
+
 @jit
 def ids_unique(ids):
     """Whether the int64 ids are pairwise distinct."""
     n = ids.shape[0]
     if n < 2:
         return True
-    lo = ids[0]
-    hi = ids[0]
-    for k in range(n):
-        lo = min(lo, ids[k])
-        hi = max(hi, ids[k])
-    span = hi - lo + 1
+    lo, span = _id_span(ids)
     if span <= _DENSE * n + 1024:
         seen = np.zeros(span, np.bool_)
         for k in range(n):
@@ -41,7 +47,7 @@ def ids_unique(ids):
 
 
 @jit
-def _slots(ids0, ids1):
+def slots(ids0, ids1):
     """For every entry of ``ids1``, the position of the same id in ``ids0`` (-1: none),
     and for every entry of ``ids0`` whether ``ids1`` holds its id."""
     n0 = ids0.shape[0]
@@ -50,12 +56,7 @@ def _slots(ids0, ids1):
     kept = np.zeros(n0, np.bool_)
     if n0 == 0 or n1 == 0:
         return where, kept
-    lo = ids0[0]
-    hi = ids0[0]
-    for k in range(n0):
-        lo = min(lo, ids0[k])
-        hi = max(hi, ids0[k])
-    span = hi - lo + 1
+    lo, span = _id_span(ids0)
     if span <= _DENSE * n0 + 1024:
         pos = np.full(span, -1, np.int64)
         for k in range(n0):
@@ -82,7 +83,7 @@ def unsettled(xy0, ids0, xy1, ids1, threshold):
     float64 (K, 2), the final positions of dots born or moved by more than
     ``threshold``, in their order, then the start positions of the dots removed. Ids are
     unique within each set."""
-    where, kept = _slots(ids0, ids1)
+    where, kept = slots(ids0, ids1)
     n1 = ids1.shape[0]
     moved = np.zeros(n1, np.bool_)
     count = 0
