@@ -4,8 +4,9 @@ Frames inside a shot depend on each other (each starts from the previous frame's
 shots do not (a cut re-converges from one point, with ids and randomness derived from the
 seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
 
-1. **scan** (one task per input): decode the input once and run the cut detector, the
-   same one the sequential frame loop runs online, giving the shot list;
+1. **scan** (per input, in this process on a thread, while the cluster starts): decode the
+   input once and run the cut detector, the same one the sequential frame loop runs
+   online, giving the shot list;
 2. **render_shot** (one task per shot, longest first): open the input at the shot's first
    frame and run the ordinary frame loop (:func:`lbganim.pipeline.render_animation`) over
    the shot. It writes the points files and PNG/SVG frames under their final names, exactly
@@ -61,6 +62,16 @@ DASK_CONFIG = {
     # no MALLOC_TRIM_THRESHOLD_ in local workers (see _set_threads)
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
+#: what a local cluster's worker processes import once, in the forkserver they are forked
+#: from (not each one on its first shot): Dask, and the modules a shot task runs. Only
+#: imported, nothing run: a process that has run numba's OpenMP or OpenCV's thread pool
+#: cannot be forked safely (a forked child of a process that used OpenCV's pool hangs in
+#: ``cv2.setNumThreads``), so the workers are not forked from this process, which has.
+#: Measured at a 2-worker start on this 2-core machine: the workers ready 1.0-1.2 s after
+#: the start with spawn, then 0.8-1.2 CPU-s each importing on the first shot; 1.5 s with
+#: this preload, then 0.6 CPU-s each (the numba cache); closed in 0.05 s instead of 0.6 s.
+FORKSERVER_PRELOAD = ["distributed", "lbganim.distributed", "lbganim.pipeline", "lbganim.animate",
+                      "lbganim.flow.opencv", "lbganim.warmup"]
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 
@@ -318,7 +329,7 @@ def _local_cluster(workers: int):
         try:
             # one single-threaded worker process per shot in flight; the scheduler's HTTP
             # server on a free port (8787 may be another cluster's: no warning about it)
-            with dask.config.set(DASK_CONFIG):
+            with dask.config.set(DASK_CONFIG | _start_method()):
                 box["cluster"] = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                     dashboard_address=":0", silence_logs=logging.ERROR)
@@ -362,6 +373,25 @@ def _local_cluster(workers: int):
     return box["cluster"]
 
 
+def _start_method() -> dict:
+    """Dask's setting for how a local cluster's nannies start their workers: forked from a
+    forkserver that has imported :data:`FORKSERVER_PRELOAD` (spawned where there is none)."""
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return {}
+    from distributed.utils import get_mp_context
+
+    setting = {"distributed.worker.multiprocessing-method": "forkserver"}
+    import dask
+
+    with dask.config.set(setting):
+        get_mp_context()  # Dask sets its preload once; this one replaces it
+    # (no effect once this process's forkserver runs: it keeps what it imported)
+    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
+    return setting
+
+
 # --------------------------------------------------------------------------------------------------
 # the render
 # --------------------------------------------------------------------------------------------------
@@ -377,12 +407,45 @@ def shot_finished(job: Job, shot: Shot) -> bool:
     return all(job.finished_segment(k, shot) is not None for k in range(len(job.videos)) if job.segmented(k))
 
 
-def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=False,
-                retries=1) -> list[JobStats]:
+def background_scans(jobs: list[Job]) -> dict:
+    """Scan ``jobs`` one after the other on a thread of this process, starting now (e.g.
+    while a cluster starts: the first shots need not wait for a worker to scan); returns
+    job name -> a function that waits for that job's :func:`scan` and returns it or
+    raises its error. The thread is a daemon: a render stopped meanwhile does not wait."""
+    done = {j.name: threading.Event() for j in jobs}
+    box: dict = {}
+
+    def run():
+        for j in jobs:
+            try:
+                box[j.name] = (True, scan(j))
+            except BaseException as e:  # noqa: BLE001 - re-raised by the waiter
+                box[j.name] = (False, e)
+            done[j.name].set()
+
+    threading.Thread(target=run, name="lbganim-scan", daemon=True).start()
+
+    def waiter(name):
+        def wait():
+            done[name].wait()
+            ok, value = box[name]
+            if ok:
+                return value
+            raise value
+        return wait
+
+    return {j.name: waiter(j.name) for j in jobs}
+
+
+def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=False, threads=1,
+                progress=False, retries=1) -> list[JobStats]:
     """Render every job's shots on the cluster behind ``client``, then assemble the videos.
 
-    ``retries``: re-runs of a task that raised (a shared folder's hiccup); a task whose worker
-    died is re-run by the scheduler anyway (Dask's ``allowed-failures``).
+    ``scans``: what :func:`background_scans` returned for ``jobs`` (started before the
+    cluster, to overlap); by default the scans start here. They run in this process,
+    which has opened every input already. ``retries``: re-runs of a task that raised (a
+    shared folder's hiccup); a task whose worker died is re-run by the scheduler anyway
+    (Dask's ``allowed-failures``).
 
     Points directories must have been prepared (cleared, or checked for ``resume``) and
     the configs written by the caller.
@@ -394,6 +457,7 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
     from .io.atomic import write_text
 
     token = uuid.uuid4().hex[:8]
+    scans = background_scans(jobs) if scans is None else scans
     jobs = [replace(j, token=token) for j in jobs]
     for j in jobs:  # the shot tasks write while their lease exists (check_lease)
         write_text(j.lease, token + "\n")
@@ -404,43 +468,39 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
     try:
         pending = as_completed(loop=client.loop)
         kinds = {}
-        for j in jobs:
-            f = client.submit(scan, j, key=f"lbganim-scan-{j.name}-{token}", retries=retries, pure=False)
-            kinds[f.key] = ("scan", j, None)
-            pending.add(f)
         shots = {j.name: [] for j in jobs}
         segments = {j.name: {} for j in jobs}  # (video output, shot's first frame) -> file
+        for job in jobs:
+            cuts, n = _scanned(scans[job.name], job)
+            if n == 0:
+                raise LbganimError(f"{job.input}: the source gave no frames")
+            st = stats[job.name]
+            shots[job.name] = shots_from_cuts(cuts, n)
+            st.shots = len(shots[job.name])
+            bar.add_total(n, st.shots)
+            # longest shots first: the render cannot end before the longest one does
+            for s in sorted(shots[job.name], key=lambda s: -s.count):
+                if resume and shot_finished(job, s):
+                    segments[job.name].update({(k, s.first): job.finished_segment(k, s)
+                                               for k in range(len(job.videos)) if job.segmented(k)})
+                    st.skipped_shots += 1
+                    st.resumed += s.count
+                    bar.shot_done(job.name, s)
+                    continue
+                f = client.submit(render_shot, job, s, threads, priority=s.count, retries=retries,
+                                  pure=False, key=f"lbganim-shot-{job.name}-{s.first}-{token}")
+                kinds[f.key] = (job, s)
+                pending.add(f)
         for fut in pending:
-            kind, job, shot = kinds.pop(fut.key)
+            job, shot = kinds.pop(fut.key)
             result = _result(fut, job, shot)
             st = stats[job.name]
-            if kind == "scan":
-                cuts, n = result
-                if n == 0:
-                    raise LbganimError(f"{job.input}: the source gave no frames")
-                shots[job.name] = shots_from_cuts(cuts, n)
-                st.shots = len(shots[job.name])
-                bar.add_total(n, st.shots)
-                # longest shots first: the render cannot end before the longest one does
-                for s in sorted(shots[job.name], key=lambda s: -s.count):
-                    if resume and shot_finished(job, s):
-                        segments[job.name].update({(k, s.first): job.finished_segment(k, s)
-                                                   for k in range(len(job.videos)) if job.segmented(k)})
-                        st.skipped_shots += 1
-                        st.resumed += s.count
-                        bar.shot_done(job.name, s)
-                        continue
-                    f = client.submit(render_shot, job, s, threads, priority=s.count, retries=retries,
-                                      pure=False, key=f"lbganim-shot-{job.name}-{s.first}-{token}")
-                    kinds[f.key] = ("shot", job, s)
-                    pending.add(f)
-            else:
-                st.frames += result["frames"]
-                st.resumed += result["resumed"]
-                st.points += result["points"]
-                st.task_seconds += result["seconds"]
-                segments[job.name].update({(int(k), shot.first): Path(p) for k, p in result["segments"].items()})
-                bar.shot_done(job.name, shot)
+            st.frames += result["frames"]
+            st.resumed += result["resumed"]
+            st.points += result["points"]
+            st.task_seconds += result["seconds"]
+            segments[job.name].update({(int(k), shot.first): Path(p) for k, p in result["segments"].items()})
+            bar.shot_done(job.name, shot)
     finally:
         # from here on, a run of a shot task still going (one Dask re-ran) writes nothing
         for j in jobs:
@@ -454,15 +514,25 @@ def render_jobs(client, jobs: list[Job], *, resume=False, threads=1, progress=Fa
     return [stats[j.name] for j in jobs]
 
 
+def _scanned(wait, job):
+    try:
+        return wait()
+    except LbganimError:
+        raise
+    except Exception as e:  # a failed decode, ...
+        msg = str(e).strip().splitlines()
+        raise LbganimError(f"{job.input}: scan failed: {type(e).__name__}"
+                           f"{': ' + msg[0][:200] if msg else ''}") from None
+
+
 def _result(fut, job, shot):
     try:
         return fut.result()
     except LbganimError:
         raise
     except Exception as e:  # a worker lost too often (KilledWorker), a failed decode, ...
-        what = f"shot at frame {shot.first}" if shot is not None else "scan"
         msg = str(e).strip().splitlines()
-        raise LbganimError(f"{job.input}: {what} failed: {type(e).__name__}"
+        raise LbganimError(f"{job.input}: shot at frame {shot.first} failed: {type(e).__name__}"
                            f"{': ' + msg[0][:200] if msg else ''}") from None
 
 

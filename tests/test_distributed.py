@@ -451,9 +451,10 @@ def test_ctrl_c_while_the_cluster_starts(tmp_path):
                             text=True, start_new_session=True)
     me, deadline = psutil.Process(proc.pid), time.monotonic() + 180
 
-    def starting():  # a worker process spawned, still importing (no task has run yet)
+    def starting():  # the workers' forkserver (or a spawned worker) still importing, no task run
         with contextlib.suppress(psutil.Error):
-            return any("spawn_main" in " ".join(c.cmdline()) for c in me.children(recursive=True))
+            return any(k in " ".join(c.cmdline()) for c in me.children(recursive=True)
+                       for k in ("forkserver", "spawn_main"))
         return False
 
     while not starting():

@@ -110,14 +110,15 @@ def run(args, video) -> int:
     if not parallel:
         return _sequential(args, plan, video)
     jobs = [_job(args, **pl) for pl in planned]
-    from ..distributed import connect, render_jobs
+    from ..distributed import background_scans, connect, render_jobs
 
     quiet = args.quiet
     t0 = time.perf_counter()
     try:
+        scans = background_scans(jobs)  # while the cluster starts
         with connect(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout) as client:
             n_workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
-            stats = render_jobs(client, jobs, resume=args.resume, threads=args.worker_threads,
+            stats = render_jobs(client, jobs, scans=scans, resume=args.resume, threads=args.worker_threads,
                                 progress=C.show_progress(args))
     except BaseException:
         # stopped or failed: the work folders (segments, and the points when there is no
