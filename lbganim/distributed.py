@@ -328,11 +328,14 @@ def _local_cluster(workers: int):
     def start():
         try:
             # one single-threaded worker process per shot in flight; the scheduler's HTTP
-            # server on a free port (8787 may be another cluster's: no warning about it)
+            # server on a free port (8787 may be another cluster's: no warning about it). Its
+            # processes log nothing below CRITICAL: a failed task reaches the command as its
+            # error (one line), and a worker's heartbeat that meets the closed scheduler of a
+            # stopped render would add an ERROR and a traceback to the command's one line
             with dask.config.set(DASK_CONFIG | _start_method()):
                 box["cluster"] = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=":0", silence_logs=logging.ERROR)
+                    dashboard_address=":0", silence_logs=logging.CRITICAL)
         except BaseException as e:  # noqa: BLE001 - re-raised on the calling thread
             box["error"] = e
 
@@ -371,6 +374,35 @@ def _local_cluster(workers: int):
     if "error" in box:
         raise box["error"]
     return box["cluster"]
+
+
+def prestart_local_workers():
+    """Start the forkserver that a local cluster's workers will be forked from, now: it
+    imports :data:`FORKSERVER_PRELOAD` (about 1.5 s) while this process goes on (importing
+    Dask, planning the render) instead of after. Call it before Dask is imported here.
+    It never sees Ctrl-C (see :func:`_local_cluster`)."""
+    import importlib.util
+    import multiprocessing
+    import multiprocessing.forkserver
+    import os
+    from multiprocessing import resource_tracker
+
+    if importlib.util.find_spec("distributed") is None:
+        require_dask()  # its one-line error
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
+    # as Dask's nanny does before it starts a worker process (its pre-spawn-environ):
+    # numpy's libraries read their thread counts when the forkserver imports numpy
+    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(k, "1")
+    # (the resource tracker first: starting it unblocks SIGINT in the calling thread)
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _start_method() -> dict:

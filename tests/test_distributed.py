@@ -161,6 +161,24 @@ def test_local_workers_run_like_a_plain_process():
         assert list(client.run(_worker_settings).values()) == [(None, False, True)]
 
 
+def test_prestarted_workers_run_like_a_plain_process():
+    """The same when the workers' forkserver was started before Dask was imported (as
+    ``--workers`` does, to overlap its imports with the planning): in a fresh process,
+    since a process has one forkserver."""
+    import inspect
+
+    code = ("from lbganim.distributed import prestart_local_workers, connect\n"
+            "import os, sys\n"
+            + inspect.getsource(_worker_settings) +
+            "prestart_local_workers()\n"
+            "assert 'distributed' not in sys.modules\n"
+            "with connect(workers=1) as client:\n"
+            "    print(list(client.run(_worker_settings).values()))\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip().splitlines()[-1] == "[(None, False, True)]"
+
+
 def test_sequential_path_imports_no_dask(inputs, tmp_path):
     code = ("import sys; from lbganim.cli import main; "
             f"rc = main(['video', {str(inputs[1])!r}, '--points-dir', {str(tmp_path / 'p')!r}, '-q', '--size', '4', "
@@ -451,10 +469,12 @@ def test_ctrl_c_while_the_cluster_starts(tmp_path):
                             text=True, start_new_session=True)
     me, deadline = psutil.Process(proc.pid), time.monotonic() + 180
 
-    def starting():  # the workers' forkserver (or a spawned worker) still importing, no task run
+    def starting():  # a worker forked from the forkserver (or spawned), no task run yet
         with contextlib.suppress(psutil.Error):
-            return any(k in " ".join(c.cmdline()) for c in me.children(recursive=True)
-                       for k in ("forkserver", "spawn_main"))
+            for c in me.children(recursive=True):
+                line = " ".join(c.cmdline())
+                if "spawn_main" in line or ("forkserver" in line and c.ppid() != me.pid):
+                    return True
         return False
 
     while not starting():

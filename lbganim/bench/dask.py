@@ -36,7 +36,7 @@ import numpy as np
 SHOTS = (22, 16, 20, 18, 24, 20)  # frames per shot (hard cuts between)
 SHOTS_QUICK = (8, 6, 8, 6, 8, 6)
 WIDTH, HEIGHT, FPS = 640, 360, 24.0
-DOT = 2.5  # about 7k dots per frame on these crops
+DOT = 2.5  # about 29k dots per frame on these crops
 TARGET = 0.75
 
 

@@ -95,6 +95,10 @@ def run(args, video) -> int:
     if parallel:
         from ..distributed import require_dask
 
+        if args.workers is not None:
+            from ..distributed import prestart_local_workers
+
+            prestart_local_workers()  # before Dask is imported here: both import at once
         require_dask()  # before any work: a one-line error if the extra is missing
     from . import _common as C
 
