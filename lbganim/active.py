@@ -71,12 +71,14 @@ class ActiveGrid:
         """A frame converged from scratch: everything is settled on this grey."""
         self.reference = self.coarse(grey_u8)
 
-    def mark(self, grey_u8, cflow, unsettled_xy, *, flow_threshold, change_threshold, grow):
+    def mark(self, grey_u8, cflow, unsettled_xy, *, flow_threshold, change_threshold, grow,
+             coarse=None):
         """Bool (gh, gw): the frame's active cells (see the module docstring); updates the
-        reference there. ``cflow`` from :meth:`coarse_flow` (frame t-1 to t)."""
+        reference there. ``cflow`` from :meth:`coarse_flow` (frame t-1 to t); ``coarse``:
+        :meth:`coarse` of ``grey_u8`` if it is known already."""
         import cv2
 
-        g = self.coarse(grey_u8)
+        g = self.coarse(grey_u8) if coarse is None else coarse
         mag = np.hypot(cflow[..., 0], cflow[..., 1])
         moving = mag >= flow_threshold
         ref = self.reference

@@ -39,24 +39,54 @@ from .stipple import Result, Stippler
 
 
 @dataclass
+class Motion:
+    """What a frame after the first derives from its frames and its shot's active grid
+    alone, not from the dots (:meth:`Animator.motion`), so it can be computed ahead.
+
+    ``grid``: the (width, height, spacing) of the grid it was computed on; ``prev_grey``
+    the previous frame's grey it was computed from. A frame uses it only when both are
+    its own (else it computes it again, with the same result).
+    """
+
+    grid: tuple
+    prev_grey: np.ndarray | None
+    flow: np.ndarray | None  # the flow where the frames show motion (lbganim.motion)
+    coarse_flow: np.ndarray  # float32 (gh, gw, 2)
+    coarse_grey: np.ndarray  # float32 (gh, gw) in [0, 1]
+    coarse_darkness: np.ndarray | None  # float (gh, gw), for the tone wake
+
+
+@dataclass
 class Prepared:
     """What a frame needs before stippling, computable ahead of time (see
-    :func:`prepare_frames`): its darkness, its 8-bit grey and the flow that leads to it."""
+    :func:`prepare_frames`): its darkness, its 8-bit grey and the flow that leads to it,
+    the cut detector's thumbnail of it and, where the shot's grid was known in time, its
+    :class:`Motion` (a colour animator's: one per ink)."""
 
     rho: np.ndarray
     grey_u8: np.ndarray
     flow: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
+    thumb: np.ndarray | None = None
+    motion: Motion | list | None = None
 
 
 def prepare_frames(frames, animator: "Animator"):
     """Yield (index, :class:`Prepared`) for (index, frame) pairs.
 
-    Density and optical flow depend on the frames alone, not on the dots, so they could
-    run ahead of the stippling.
+    Density, optical flow, the cut thumbnail and the frame's :class:`Motion` depend on
+    the frames (and the shot's dot spacing) alone, not on the dots, so they run ahead of
+    the stippling (:func:`lbganim.pipeline.render_animation` runs this on a thread). The
+    motion is computed with the grid the animator has when the frame is prepared; a frame
+    whose shot's grid is not known yet (the first frames of a shot, while its first frame
+    converges) or is another computes its motion when it is stippled. Either way the
+    result is the same, whatever the threads' timing.
     """
+    from .shots import thumbnail
+
     prev = None
     needs_frames = getattr(animator.flow, "needs_frames", True)
+    ahead = getattr(animator, "ahead", None)
     for index, frame in frames:
         t0 = time.perf_counter()
         rho, grey = animator.density_of(frame)
@@ -66,8 +96,14 @@ def prepare_frames(frames, animator: "Animator"):
             t0 = time.perf_counter()
             flow = animator.flow(prev, grey, index - 1)
             t["flow"] = time.perf_counter() - t0
+        motion = None
+        if ahead is not None and prev is not None:
+            t0 = time.perf_counter()
+            motion = ahead(prev, grey, flow, index)
+            t["motion"] = time.perf_counter() - t0
+        thumb = thumbnail(grey) if needs_frames else None
         prev = grey
-        yield index, Prepared(rho, grey, flow, t)
+        yield index, Prepared(rho, grey, flow, t, thumb=thumb, motion=motion)
 
 
 @dataclass
@@ -134,6 +170,8 @@ class Animator:
         self._smap = None
         self.grid = None  # lbganim.active.ActiveGrid, made by frame 0
         self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
+        #: (the grid's reference grey, its darkness), so the tone wake maps the grey once
+        self._reference_darkness = (None, None)
 
     # -- state, for resuming -----------------------------------------------------
     def state(self) -> dict:
@@ -182,9 +220,10 @@ class Animator:
         (analytic flows, for procedural sources, have no cuts). ``index`` is the frame's
         index in the input: a shot's ids and randomness derive from its first frame's.
         """
-        flow = None
+        flow = motion = thumb = None
         if prepared is not None:
             rho, grey_u8, flow = prepared.rho, prepared.grey_u8, prepared.flow
+            motion, thumb = prepared.motion, prepared.thumb
             t = dict(prepared.timings)
         else:
             t = {}
@@ -194,13 +233,13 @@ class Animator:
             t["density"] = time.perf_counter() - t0
         score = 0.0
         if getattr(self.flow, "needs_frames", True):
-            cut, score = self.detector.update(grey_u8, cut)
+            cut, score = self.detector.update(grey_u8, cut, thumb=thumb)
         if self.prev is None or cut:
             res = self._converge(rho, grey_u8, size_map, t, first=index)
             out = FrameResult(index, res, cut=self.prev is not None, difference=score, timings=t,
                               active=len(res.xy))
         else:
-            out = self._follow(index, rho, grey_u8, size_map, t, flow)
+            out = self._follow(index, rho, grey_u8, size_map, t, flow, motion)
             out.difference = score
         self.prev = out.result
         self.prev_grey_u8 = grey_u8
@@ -240,26 +279,28 @@ class Animator:
         t["stipple"] = time.perf_counter() - t0
         return res
 
-    def _follow(self, index, rho, grey_u8, size_map, t, flow=None) -> FrameResult:
+    def _follow(self, index, rho, grey_u8, size_map, t, flow=None, motion=None) -> FrameResult:
         from .flow import sample_flow
-        from .motion import supported_flow
 
         prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
         needs_frames = getattr(self.flow, "needs_frames", True)
         use_active = ap.active_set and self.grid is not None
+        if needs_frames and flow is None:
+            flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
+            t["flow"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        if use_active:
+            grid = self.grid
+            if not (isinstance(motion, Motion) and motion.grid == _grid_key(grid)
+                    and motion.prev_grey is self.prev_grey_u8):
+                # not prepared ahead, or on another shot's grid: the same work, now
+                motion = self.motion(self.prev_grey_u8, grey_u8, flow, index, grid)
+            if needs_frames:
+                flow = motion.flow
         if needs_frames:
-            if flow is None:
-                flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
-                t["flow"] = time.perf_counter() - t0
-            t1 = time.perf_counter()
-            if use_active and ap.motion_noise > 0:
-                # the flow where the frames show no change is noise (lbganim.motion)
-                flow = supported_flow(self.prev_grey_u8, grey_u8, flow, noise=ap.motion_noise,
-                                      grow=ap.motion_grow * self.grid.spacing)
             disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
         else:
-            t1 = t0
             disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
         if use_active:
@@ -270,11 +311,15 @@ class Animator:
         keep = inside(xy, w, h)
         cells = None
         if use_active:
-            cflow = self.grid.coarse_flow(flow, None if needs_frames else self.flow, index - 1)
             if ap.tone_wake > 0:
-                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(grey_u8)])
-            cells = self.grid.mark(grey_u8, cflow, self.unsettled, flow_threshold=ap.flow_threshold,
-                                   change_threshold=ap.change_threshold, grow=ap.active_grow)
+                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(motion.coarse_darkness)])
+            cells = grid.mark(grey_u8, motion.coarse_flow, self.unsettled, flow_threshold=ap.flow_threshold,
+                              change_threshold=ap.change_threshold, grow=ap.active_grow,
+                              coarse=motion.coarse_grey)
+            if ap.tone_wake > 0:
+                # the reference's darkness follows the reference (mark renews it in `cells`)
+                self._reference_darkness = (grid.reference, np.where(cells, motion.coarse_darkness,
+                                                                     self._reference_darkness[1]))
         t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
         st = self._new_stippler(rho, size_map, step_counter=self.step_counter,
@@ -316,25 +361,65 @@ class Animator:
         return FrameResult(index, res, advected=int(keep.sum()), timings=t,
                            recomputed=st.cells_computed / done if done else 0.0, active=n_active)
 
-    def _tone_changed(self, grey_u8) -> np.ndarray:
+    def _tone_changed(self, now) -> np.ndarray:
         """Centres of the grid cells whose darkness moved by more than ``tone_wake`` of
-        itself since they were last worked on. The grid's own test is a grey change
+        itself since they were last worked on (``now``: the frame's coarse darkness,
+        :attr:`Motion.coarse_darkness`). The grid's own test is a grey change
         (``change_threshold`` 0.03), which on a light floor of darkness 0.2 is a 15 %
         change of tone: a slow exposure drift of 0.01-0.016 grey on a static-camera
         clip went unseen and left the floor's ink 5-8 % off (three quarters of the
         excess tone error over a still's, at frame 80, in places never worked on)."""
         grid = self.grid
         if grid.reference is None:
+            self._reference_darkness = (None, now)
             return np.zeros((0, 2))
+        ref, then = self._reference_darkness
+        if ref is not grid.reference:  # a new shot's or a restored grid: from its grey
+            then = self._coarse_darkness(grid.reference)
+        self._reference_darkness = (grid.reference, then)
+        off = np.abs(now - then) > self.ap.tone_wake * then
+        return grid.centres()[off.ravel()]
+
+    def _coarse_darkness(self, coarse_grey) -> np.ndarray:
+        """The darkness of a coarse grey (the grid's cell means, in [0, 1])."""
         if self._lut is None:
             from .density import darkness_table
 
             self._lut = darkness_table(self.dp)
         levels = np.arange(256, dtype=np.float32) / 255.0
-        now = np.interp(grid.coarse(grey_u8), levels, self._lut)
-        then = np.interp(grid.reference, levels, self._lut)
-        off = np.abs(now - then) > self.ap.tone_wake * then
-        return grid.centres()[off.ravel()]
+        return np.interp(coarse_grey, levels, self._lut)
+
+    # -- what a frame derives from its frames alone --------------------------------------
+    def motion(self, prev_grey_u8, grey_u8, flow, index: int, grid) -> Motion:
+        """Frame ``index``'s :class:`Motion` on ``grid`` (an :class:`~lbganim.active.ActiveGrid`,
+        whose geometry alone is read): the flow from the previous frame kept where the
+        frames show motion (``motion_noise``, grown by ``motion_grow`` dot spacings), its
+        mean over the grid's cells (an analytic flow's at their centres), the frame's grey
+        and darkness over the cells."""
+        from .motion import supported_flow
+
+        ap = self.ap
+        if getattr(self.flow, "needs_frames", True):
+            if ap.motion_noise > 0:
+                # the flow where the frames show no change is noise (lbganim.motion)
+                flow = supported_flow(prev_grey_u8, grey_u8, flow, noise=ap.motion_noise,
+                                      grow=ap.motion_grow * grid.spacing)
+            cflow = grid.coarse_flow(flow)
+        else:
+            flow, cflow = None, grid.coarse_flow(None, self.flow, index - 1)
+        g = grid.coarse(grey_u8)
+        dark = self._coarse_darkness(g) if ap.tone_wake > 0 else None
+        return Motion(_grid_key(grid), prev_grey_u8, flow, cflow, g, dark)
+
+    def ahead(self, prev_grey_u8, grey_u8, flow, index: int) -> Motion | None:
+        """:meth:`motion` on the current shot's grid, for a frame prepared ahead (by
+        :func:`prepare_frames`, on the prefetch thread); None where there is none yet."""
+        grid = self.grid  # read once: the stippling thread may start a new shot's
+        if not self.ap.active_set or grid is None:
+            return None
+        if flow is None and getattr(self.flow, "needs_frames", True):
+            return None
+        return self.motion(prev_grey_u8, grey_u8, flow, index, grid)
 
     def _tone_adjust(self, st: Stippler):
         """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``
@@ -364,6 +449,11 @@ class Animator:
                         float(ap.tone_tolerance), float(ap.tone_gain))
 
         return adjust
+
+
+def _grid_key(grid) -> tuple:
+    """What a :class:`Motion` depends on of its grid."""
+    return (grid.width, grid.height, grid.spacing)
 
 
 def _snap(xy1, ids1, xy0, ids0, threshold):

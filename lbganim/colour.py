@@ -602,7 +602,9 @@ class ColourAnimator:
         outs = []
         for k, a in enumerate(self.animators):
             # the frame's shared costs (density, flow) are counted once, with the first ink
-            p = Prepared(prepared.rho[k], prepared.grey_u8, prepared.flow, prepared.timings if k == 0 else {})
+            motion = prepared.motion[k] if isinstance(prepared.motion, list) else None
+            p = Prepared(prepared.rho[k], prepared.grey_u8, prepared.flow, prepared.timings if k == 0 else {},
+                         thumb=prepared.thumb, motion=motion)
             outs.append(a.frame(index, prepared=p, cut=cut if k == 0 else outs[0].cut))
         timings = {}
         for o in outs:
@@ -614,6 +616,10 @@ class ColourAnimator:
         return FrameResult(index, dots, cut=outs[0].cut, advected=sum(o.advected for o in outs),
                            difference=outs[0].difference, timings=timings, recomputed=recomputed,
                            active=sum(o.active for o in outs))
+
+    def ahead(self, prev_grey_u8, grey_u8, flow, index: int) -> list:
+        """Every ink's :meth:`~lbganim.animate.Animator.ahead` (its own dot spacing)."""
+        return [a.ahead(prev_grey_u8, grey_u8, flow, index) for a in self.animators]
 
     def _join(self, layers) -> InkDots:
         r0 = layers[0]

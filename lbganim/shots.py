@@ -117,13 +117,15 @@ class CutDetector:
     def from_params(cls, ap) -> "CutDetector":
         return cls(ap.scene_cut, ap.scene_cut_ratio)
 
-    def update(self, grey_u8: np.ndarray, cut: bool | None = None) -> tuple[bool, float]:
+    def update(self, grey_u8: np.ndarray, cut: bool | None = None, *,
+               thumb: np.ndarray | None = None) -> tuple[bool, float]:
         """Take the next frame (uint8 (H, W) grey); returns (is a cut, score).
 
         The first frame is no cut (it starts the first shot). ``cut`` overrides the
         decision (a cut list given from outside); the state follows the decision made.
+        ``thumb``: the frame's :func:`thumbnail`, if it was made already (ahead of time).
         """
-        t = thumbnail(grey_u8)
+        t = thumbnail(grey_u8) if thumb is None else thumb
         prev, self.prev = self.prev, t
         if prev is None or prev.shape != t.shape:
             self.scores.clear()

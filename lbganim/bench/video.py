@@ -31,9 +31,10 @@ from pathlib import Path
 import numpy as np
 
 DOTS = 20_000
-#: "decode" is the main loop's wait for the next prepared frame; "density" and "flow" run
-#: on the prefetch thread, beside the stippler
-STAGES = ("decode", "density", "flow", "advect", "stipple", "render+encode")
+#: "decode" is the main loop's wait for the next prepared frame; "density", "flow" and
+#: "motion" (the flow kept where the frames show motion, the active grid's coarse maps:
+#: lbganim.animate.Motion) run on the prefetch thread, beside the stippler
+STAGES = ("decode", "density", "flow", "motion", "advect", "stipple", "render+encode")
 
 
 # -- the clip ------------------------------------------------------------------------------------
@@ -188,6 +189,7 @@ def report(run: dict, label: str) -> dict:
         "decode": [src[i][1] for i in steady],
         "density": [log[i].get("density", 0.0) for i in steady],
         "flow": [log[i].get("flow", 0.0) for i in steady],
+        "motion": [log[i].get("motion", 0.0) for i in steady],
         "advect": [log[i].get("advect", 0.0) for i in steady],
         "stipple": [log[i].get("stipple", 0.0) for i in steady],
     }

@@ -1,0 +1,139 @@
+"""Work done ahead of the stippler (lbganim.animate.prepare_frames, on the prefetch thread of
+lbganim.pipeline.render_animation) gives the same frames as the same work done in turn."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lbganim.active import ActiveGrid
+from lbganim.animate import AnimateParams, Animator, Motion, prepare_frames
+from lbganim.flow import make_flow
+from lbganim.io.points import load_points
+from lbganim.pipeline import POINTS_NAME, render_animation
+
+from test_animate import DP, SP, H, W, make_clip, translate
+
+
+class InTurn(Animator):
+    """An animator that prepares nothing ahead: every frame's motion is computed when it
+    is stippled."""
+
+    def ahead(self, *args):
+        return None
+
+
+def clip(n=9, cut_at=5):
+    return make_clip(translate(1.5, 0.7), n, cut_at=cut_at)
+
+
+def render(tmp_path, name, animator, frames, prefetch):
+    pdir = tmp_path / name
+    render_animation(enumerate(frames), animator, [], fps=24.0, size=(W, H), points_dir=pdir,
+                     prefetch=prefetch)
+    return [load_points(pdir / POINTS_NAME.format(k)) for k in range(len(frames))]
+
+
+def assert_same(runs):
+    first = runs[0]
+    for other in runs[1:]:
+        assert len(other) == len(first)
+        for a, b in zip(first, other):
+            assert sorted(a) == sorted(b)
+            for key in a:
+                assert np.array_equal(np.asarray(a[key]), np.asarray(b[key])), key
+
+
+def test_prefetch_thread_and_in_turn_give_identical_points_files(tmp_path):
+    """A clip with a scene cut: frames prepared on the prefetch thread (whose motion may
+    be computed on the previous shot's grid, or none yet), in turn on the main thread
+    (prefetch 0) and with no work ahead at all give the same points files."""
+    frames = clip()
+    flow = make_flow("dis-fast")
+    runs = [render(tmp_path, "thread", Animator(SP, DP, AnimateParams(), flow), frames, 2),
+            render(tmp_path, "turn", Animator(SP, DP, AnimateParams(), flow), frames, 0),
+            render(tmp_path, "none", InTurn(SP, DP, AnimateParams(), flow), frames, 2)]
+    assert_same(runs)
+    # the cut happened (a new shot's grid) and the dots moved with the content
+    ids = [set(p["id"].tolist()) for p in runs[0]]
+    assert not ids[5] & ids[4] and len(ids[3] & ids[4]) > 0.9 * len(ids[4])
+
+
+def test_colour_prefetch_thread_and_in_turn_give_identical_points_files(tmp_path):
+    from lbganim.colour import ColourAnimator, ColourParams
+
+    frames = [np.repeat(f[..., None], 3, axis=2) for f in clip(n=5, cut_at=None)]
+    flow = make_flow("dis-fast")
+
+    def anim():
+        return ColourAnimator(ColourParams(colors="cmyk"), SP.replace(size=5.0), DP, AnimateParams(), flow)
+
+    assert_same([render(tmp_path, "thread", anim(), frames, 2), render(tmp_path, "turn", anim(), frames, 0)])
+
+
+def test_motion_is_used_only_on_its_own_grid():
+    """A frame's Motion prepared ahead is used when it was made on the frame's grid from
+    the previous frame (then the frame is as if computed in turn), and is computed again
+    when it was made on another grid (a shot before a cut, a wrong spacing)."""
+    frames = clip(n=4, cut_at=None)
+    flow = make_flow("dis-fast")
+    prepared = [p for _, p in prepare_frames(enumerate(frames), InTurn(SP, DP, AnimateParams(), flow))]
+    assert all(p.motion is None for p in prepared)
+
+    def follow(motion_of):
+        anim = Animator(SP, DP, AnimateParams(), flow)
+        out = [anim.frame(k, prepared=prepared[k]).result for k in range(3)]
+        p = prepared[3]
+        return out + [anim.frame(3, prepared=dataclasses.replace(p, motion=motion_of(anim, p))).result]
+
+    def own(anim, p):
+        return anim.ahead(prepared[2].grey_u8, p.grey_u8, p.flow, 3)
+
+    def other_grid(anim, p):
+        grid = ActiveGrid(W, H, 1.7 * anim.grid.spacing)
+        return anim.motion(prepared[2].grey_u8, p.grey_u8, p.flow, 3, grid)
+
+    def tampered(anim, p):  # the right grid, but no flow: it is used, so the dots stay
+        m = own(anim, p)
+        return dataclasses.replace(m, flow=np.zeros_like(m.flow), coarse_flow=np.zeros_like(m.coarse_flow))
+
+    seen = []
+
+    def recording(make):
+        def motion_of(anim, p):
+            m = make(anim, p)
+            seen.append((m.grid == (W, H, anim.grid.spacing), m.coarse_grey.shape == anim.grid.reference.shape))
+            return m
+        return motion_of
+
+    in_turn = follow(lambda anim, p: None)
+    for make in (own, other_grid):
+        got = follow(recording(make))
+        for a, b in zip(in_turn, got):
+            assert np.array_equal(a.xy, b.xy) and np.array_equal(a.id, b.id)
+            assert np.array_equal(a.diameter, b.diameter)
+    assert seen == [(True, True), (False, False)]  # the right grid, then another one
+    changed = follow(tampered)[3]
+    assert not (np.array_equal(changed.xy, in_turn[3].xy) and np.array_equal(changed.id, in_turn[3].id))
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.024])
+def test_prepared_motion_matches_the_one_computed_when_stippled(noise):
+    """prepare_frames run in turn (so the grid is known) attaches every later frame's
+    Motion; it is the one the frame would compute."""
+    frames = clip(n=4, cut_at=None)
+    flow = make_flow("dis-fast")
+    anim = Animator(SP, DP, AnimateParams(motion_noise=noise), flow)
+    prev = None
+    for k, p in prepare_frames(enumerate(frames), anim):
+        if k == 0:
+            assert p.motion is None  # no grid before the first frame converged
+        else:
+            m = p.motion
+            assert isinstance(m, Motion) and m.prev_grey is prev and m.grid[2] == anim.grid.spacing
+            again = anim.motion(prev, p.grey_u8, p.flow, k, anim.grid)
+            for f in ("flow", "coarse_flow", "coarse_grey", "coarse_darkness"):
+                assert np.array_equal(getattr(m, f), getattr(again, f)), f
+        anim.frame(k, prepared=p)
+        prev = p.grey_u8
