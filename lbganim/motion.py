@@ -36,16 +36,17 @@ def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noi
     collide (id survival on a forward-driving clip fell from 0.98 to 0.95)."""
     import cv2
 
-    a = prev_u8.astype(np.float32)
-    h, w = a.shape
+    prev_u8, next_u8 = np.ascontiguousarray(prev_u8), np.ascontiguousarray(next_u8)
+    h, w = prev_u8.shape
     gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
     flow = np.asarray(flow, np.float32)
     warped = cv2.remap(next_u8, gx + flow[..., 0], gy + flow[..., 1], cv2.INTER_LINEAR,
-                       borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-    d0 = np.abs(next_u8.astype(np.float32) - a)
+                       borderMode=cv2.BORDER_REPLICATE)
+    # |differences| of 8-bit pictures are exact in 8 bits; blurred as float32
+    d0 = cv2.absdiff(next_u8, prev_u8).astype(np.float32)
     e0 = cv2.GaussianBlur(d0, (0, 0), 1.5)
     w0 = cv2.GaussianBlur(d0, (0, 0), explain_sigma)
-    wf = cv2.GaussianBlur(np.abs(warped - a), (0, 0), explain_sigma)
+    wf = cv2.GaussianBlur(cv2.absdiff(warped, prev_u8).astype(np.float32), (0, 0), explain_sigma)
     return (e0 > noise * 255.0) | ((wf < 0.5 * w0) & (w0 > 0.25))
 
 
@@ -79,4 +80,7 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
         m = cv2.dilate(m, disc)
     if s > 1:
         m = cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST)
-    return flow * m[..., None].astype(np.float32)
+    # the flow where m is set, 0 elsewhere (a third of the time of flow * m)
+    out = np.zeros((h, w, 2), np.float32)
+    cv2.copyTo(np.ascontiguousarray(flow, np.float32), m, out)
+    return out
