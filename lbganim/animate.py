@@ -60,8 +60,9 @@ class Motion:
 class Prepared:
     """What a frame needs before stippling, computable ahead of time (see
     :func:`prepare_frames`): its darkness, its 8-bit grey and the flow that leads to it,
-    the cut detector's thumbnail of it and, where the shot's grid was known in time, its
-    :class:`Motion` (a colour animator's: one per ink)."""
+    the cut detector's thumbnail of it, the prefix tables of its darkness the cells
+    integrate (:func:`lbganim.stipple.density_tables`) and, where the shot's grid was
+    known in time, its :class:`Motion` (a colour animator's: one per ink)."""
 
     rho: np.ndarray
     grey_u8: np.ndarray
@@ -69,13 +70,14 @@ class Prepared:
     timings: dict = field(default_factory=dict)
     thumb: np.ndarray | None = None
     motion: Motion | list | None = None
+    tables: np.ndarray | None = None
 
 
 def prepare_frames(frames, animator: "Animator"):
     """Yield (index, :class:`Prepared`) for (index, frame) pairs.
 
-    Density, optical flow, the cut thumbnail and the frame's :class:`Motion` depend on
-    the frames (and the shot's dot spacing) alone, not on the dots, so they run ahead of
+    Density (and its prefix tables), optical flow, the cut thumbnail and the frame's
+    :class:`Motion` depend on the frames (and the shot's dot spacing) alone, not on the dots, so they run ahead of
     the stippling (:func:`lbganim.pipeline.render_animation` runs this on a thread). The
     motion is computed with the grid the animator has when the frame is prepared; a frame
     whose shot's grid is not known yet (the first frames of a shot, while its first frame
@@ -87,9 +89,11 @@ def prepare_frames(frames, animator: "Animator"):
     prev = None
     needs_frames = getattr(animator.flow, "needs_frames", True)
     ahead = getattr(animator, "ahead", None)
+    tables_of = getattr(animator, "tables_of", None)
     for index, frame in frames:
         t0 = time.perf_counter()
         rho, grey = animator.density_of(frame)
+        tables = tables_of(rho) if tables_of is not None else None
         t = {"density": time.perf_counter() - t0}
         flow = None
         if prev is not None and needs_frames:
@@ -103,7 +107,7 @@ def prepare_frames(frames, animator: "Animator"):
             t["motion"] = time.perf_counter() - t0
         thumb = thumbnail(grey) if needs_frames else None
         prev = grey
-        yield index, Prepared(rho, grey, flow, t, thumb=thumb, motion=motion)
+        yield index, Prepared(rho, grey, flow, t, thumb=thumb, motion=motion, tables=tables)
 
 
 @dataclass
@@ -220,10 +224,10 @@ class Animator:
         (analytic flows, for procedural sources, have no cuts). ``index`` is the frame's
         index in the input: a shot's ids and randomness derive from its first frame's.
         """
-        flow = motion = thumb = None
+        flow = motion = thumb = tables = None
         if prepared is not None:
             rho, grey_u8, flow = prepared.rho, prepared.grey_u8, prepared.flow
-            motion, thumb = prepared.motion, prepared.thumb
+            motion, thumb, tables = prepared.motion, prepared.thumb, prepared.tables
             t = dict(prepared.timings)
         else:
             t = {}
@@ -235,20 +239,32 @@ class Animator:
         if getattr(self.flow, "needs_frames", True):
             cut, score = self.detector.update(grey_u8, cut, thumb=thumb)
         if self.prev is None or cut:
-            res = self._converge(rho, grey_u8, size_map, t, first=index)
+            res = self._converge(rho, grey_u8, size_map, t, first=index, tables=tables)
             out = FrameResult(index, res, cut=self.prev is not None, difference=score, timings=t,
                               active=len(res.xy))
         else:
-            out = self._follow(index, rho, grey_u8, size_map, t, flow, motion)
+            out = self._follow(index, rho, grey_u8, size_map, t, flow, motion, tables)
             out.difference = score
         self.prev = out.result
         self.prev_grey_u8 = grey_u8
         return out
 
-    def _new_stippler(self, rho, size_map, **counters):
+    def _new_stippler(self, rho, size_map, tables=None, **counters):
         if size_map is None and self.sp.size_model == "map":
             size_map = self._size_map(rho.shape)
-        return Stippler(rho, self.sp, size_map=size_map, **counters)
+        return Stippler(rho, self.sp, size_map=size_map, tables=tables if size_map is None else None,
+                        **counters)
+
+    def tables_of(self, rho) -> np.ndarray | None:
+        """The prefix tables of a frame's darkness (:func:`lbganim.stipple.density_tables`),
+        made ahead of the stippling (on the prefetch thread: serially, beside the
+        stippler's parallel kernels); None for the size-map model (its map is read by
+        the stippling)."""
+        from .stipple import density_tables
+
+        if self.sp.size_model == "map":
+            return None
+        return density_tables(rho, self.sp, parallel=False)
 
     def _size_map(self, shape):
         """The size-map image of ``stipple.size_map`` at the frames' size (read once)."""
@@ -258,7 +274,7 @@ class Animator:
             self._smap = load_map(self.sp.size_map, shape)
         return self._smap
 
-    def _converge(self, rho, grey_u8, size_map, t, first=0):
+    def _converge(self, rho, grey_u8, size_map, t, first=0, tables=None):
         from .active import ActiveGrid
 
         t0 = time.perf_counter()
@@ -267,7 +283,7 @@ class Animator:
             raise P.LbganimError(f"the shot before frame {first} used more ids than a shot may "
                                  f"(next id {self.prev.next_id} > {origin})")
         # the random start and split jitter of a shot: the seed and `first` only
-        st = self._new_stippler(rho, size_map, step_counter=origin, next_id=origin)
+        st = self._new_stippler(rho, size_map, tables, step_counter=origin, next_id=origin)
         st.init_random()
         res = st.run()
         self.step_counter = st.step_counter
@@ -279,7 +295,7 @@ class Animator:
         t["stipple"] = time.perf_counter() - t0
         return res
 
-    def _follow(self, index, rho, grey_u8, size_map, t, flow=None, motion=None) -> FrameResult:
+    def _follow(self, index, rho, grey_u8, size_map, t, flow=None, motion=None, tables=None) -> FrameResult:
         from .flow import sample_flow
 
         prev, ap = self.prev, self.ap
@@ -322,7 +338,7 @@ class Animator:
                                                                      self._reference_darkness[1]))
         t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
-        st = self._new_stippler(rho, size_map, step_counter=self.step_counter,
+        st = self._new_stippler(rho, size_map, tables, step_counter=self.step_counter,
                                 size_scale=self.size_scale)
         known = {}
         if use_active:

@@ -329,7 +329,9 @@ class FrameWriter:
             for o in outputs:
                 if o.kind == "video":
                     opts = ENCODER if Path(o.path).suffix.lower() != ".gif" else {}
-                    self.sinks.append(BackgroundSink(open_sink(o.path, fps=fps, size=scaled, **opts)))
+                    # every frame handed over is a fresh picture that nothing modifies
+                    self.sinks.append(BackgroundSink(open_sink(o.path, fps=fps, size=scaled, **opts),
+                                                     copy=False))
         except BaseException:
             self.abort()
             raise

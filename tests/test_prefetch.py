@@ -137,3 +137,22 @@ def test_prepared_motion_matches_the_one_computed_when_stippled(noise):
                 assert np.array_equal(getattr(m, f), getattr(again, f)), f
         anim.frame(k, prepared=p)
         prev = p.grey_u8
+
+
+@pytest.mark.parametrize("model", ["constant", "variance"])
+def test_density_tables_made_ahead_are_the_stipplers_own(rng, model):
+    """The prefix tables an animation makes on its prefetch thread (serial kernel) are
+    those the stippler would make (parallel kernel), and a stippler given them runs the
+    same."""
+    from lbganim.stipple import Stippler, density_tables
+
+    rho = (0.1 + 0.8 * rng.random((H, W))).astype(np.float32)
+    sp = SP.replace(size_model=model, max_iterations=6)
+    ahead = density_tables(rho, sp, parallel=False)
+    own = Stippler(rho, sp)
+    assert np.array_equal(ahead, own.tables) and np.array_equal(ahead, density_tables(rho, sp))
+    a, b = own.run(), Stippler(rho, sp, tables=ahead).run()
+    assert np.array_equal(a.xy, b.xy) and np.array_equal(a.id, b.id) and np.array_equal(a.diameter, b.diameter)
+    assert Animator(sp, DP, AnimateParams(), make_flow("dis-fast")).tables_of(rho).shape == own.tables.shape
+    assert Animator(SP.replace(size_model="map", size_map="x.png"), DP, AnimateParams(),
+                    make_flow("dis-fast")).tables_of(rho) is None  # its map is read by the stippling

@@ -38,8 +38,7 @@ MAX_NEIGHBOURS = 24
 UNKNOWN = -2
 
 
-@pjit
-def prefix_tables(rho, size_map, out):
+def _prefix_tables(rho, size_map, out):
     """Per-row prefix sums used to integrate a row segment in O(1).
 
     Parameters
@@ -78,6 +77,12 @@ def prefix_tables(rho, size_map, out):
                     sm += size_map[r, c]
                 out[r, c + 1, _TQ] = sq
                 out[r, c + 1, _TM] = sm
+
+
+prefix_tables = pjit(_prefix_tables)
+#: the same, on the calling thread alone (for a thread beside the stippler's kernels: no
+#: parallel launch from two threads at once, which numba's workqueue layer does not allow)
+prefix_tables_serial = jit(_prefix_tables)
 
 
 def table_mass(tables: np.ndarray) -> float:

@@ -171,6 +171,27 @@ def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:
 MAX_POINTS = 10_000_000
 
 
+def _tables_shape(rho, params: StippleParams) -> tuple:
+    extra = params.size_model in ("variance", "map")
+    return (rho.shape[0], rho.shape[1] + 1, V.N_TABLES if extra else 3)
+
+
+def density_tables(rho, params: StippleParams, size_map=None, *, parallel: bool = True) -> np.ndarray:
+    """float64 (H, W + 1, 3 or 5): the per-row prefix sums of a density (float32 (H, W),
+    checked) that the cell statistics integrate, for ``params``' size model (the
+    variance and map models read two more; ``size_map`` float32 (H, W) for the map's).
+    ``parallel`` False: on the calling thread alone (a thread beside the stippler's)."""
+    return _density_tables(check_density(rho), params, size_map, parallel)
+
+
+def _density_tables(rho, params, size_map, parallel=True):
+    if size_map is None:
+        size_map = np.zeros((1, 1), np.float32)
+    out = np.empty(_tables_shape(rho, params))
+    (V.prefix_tables if parallel else V.prefix_tables_serial)(rho, np.ascontiguousarray(size_map, np.float32), out)
+    return out
+
+
 class Stippler:
     """LBG stippling state over one density.
 
@@ -183,10 +204,13 @@ class Stippler:
         Brightness in [0, 1] for the size model "map".
     step_counter, next_id, size_scale : where an animation's previous frame or shot left
         the split jitter's counter, the first fresh id and the dot-size scale.
+    tables : float64, optional
+        :func:`density_tables` of ``density`` for ``params``, if made already (an
+        animation makes them ahead, beside the stippling); trusted to be of ``density``.
     """
 
     def __init__(self, density, params: StippleParams = StippleParams(), *, size_map=None,
-                 step_counter: int = 0, next_id: int = 0, size_scale: float = 1.0):
+                 step_counter: int = 0, next_id: int = 0, size_scale: float = 1.0, tables=None):
         self.params = params
         self.xy = np.zeros((0, 2))
         self.ids = np.zeros(0, np.int64)
@@ -211,10 +235,12 @@ class Stippler:
         #: callables (stippler, stats, target) told of every iteration's cells and their
         #: dots' ink before the update (for measurements such as the paper's error curves)
         self.observers: list = []
-        self.set_density(density, size_map=size_map)
+        self.set_density(density, size_map=size_map, tables=tables)
 
     # -- density ------------------------------------------------------------------
-    def set_density(self, density, *, size_map=None):
+    def set_density(self, density, *, size_map=None, tables=None):
+        """The density (and size map) the cells integrate; ``tables``: its
+        :func:`density_tables`, if they were made already (ahead of time)."""
         rho = check_density(density)
         self.rho = rho
         self.height, self.width = rho.shape
@@ -227,9 +253,10 @@ class Stippler:
             self.size_map = size_map
         else:
             self.size_map = np.zeros((1, 1), np.float32)
-        extra = self.params.size_model in ("variance", "map")
-        self.tables = np.empty((self.height, self.width + 1, V.N_TABLES if extra else 3))
-        V.prefix_tables(self.rho, self.size_map, self.tables)
+        shape = _tables_shape(rho, self.params)
+        if tables is None or tables.shape != shape or tables.dtype != np.float64:
+            tables = _density_tables(rho, self.params, self.size_map)
+        self.tables = tables
         self.total_mass = V.table_mass(self.tables)
         self.image_variance = (float(np.var(rho, dtype=np.float64))
                                if self.params.size_model == "variance" else 1.0)
