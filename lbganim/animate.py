@@ -77,8 +77,8 @@ def prepare_frames(frames, animator: "Animator"):
     """Yield (index, :class:`Prepared`) for (index, frame) pairs.
 
     Density (and its prefix tables), optical flow, the cut thumbnail and the frame's
-    :class:`Motion` depend on the frames (and the shot's dot spacing) alone, not on the dots, so they run ahead of
-    the stippling (:func:`lbganim.pipeline.render_animation` runs this on a thread). The
+    :class:`Motion` depend on the frames (and the shot's dot spacing) alone, not on the
+    dots, so they run ahead of the stippling (:func:`lbganim.pipeline.render_animation` runs this on a thread). The
     motion is computed with the grid the animator has when the frame is prepared; a frame
     whose shot's grid is not known yet (the first frames of a shot, while its first frame
     converges) or is another computes its motion when it is stippled. Either way the

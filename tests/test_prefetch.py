@@ -103,7 +103,8 @@ def test_motion_is_used_only_on_its_own_grid():
     def recording(make):
         def motion_of(anim, p):
             m = make(anim, p)
-            seen.append((m.grid == (W, H, anim.grid.spacing), m.coarse_grey.shape == anim.grid.reference.shape))
+            seen.append((m.grid == (W, H, anim.grid.spacing),
+                         m.coarse_grey.shape == anim.grid.reference.shape))
             return m
         return motion_of
 
@@ -152,7 +153,8 @@ def test_density_tables_made_ahead_are_the_stipplers_own(rng, model):
     own = Stippler(rho, sp)
     assert np.array_equal(ahead, own.tables) and np.array_equal(ahead, density_tables(rho, sp))
     a, b = own.run(), Stippler(rho, sp, tables=ahead).run()
-    assert np.array_equal(a.xy, b.xy) and np.array_equal(a.id, b.id) and np.array_equal(a.diameter, b.diameter)
+    for key in ("xy", "id", "diameter"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
     assert Animator(sp, DP, AnimateParams(), make_flow("dis-fast")).tables_of(rho).shape == own.tables.shape
     assert Animator(SP.replace(size_model="map", size_map="x.png"), DP, AnimateParams(),
                     make_flow("dis-fast")).tables_of(rho) is None  # its map is read by the stippling

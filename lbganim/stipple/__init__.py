@@ -188,7 +188,8 @@ def _density_tables(rho, params, size_map, parallel=True):
     if size_map is None:
         size_map = np.zeros((1, 1), np.float32)
     out = np.empty(_tables_shape(rho, params))
-    (V.prefix_tables if parallel else V.prefix_tables_serial)(rho, np.ascontiguousarray(size_map, np.float32), out)
+    kernel = V.prefix_tables if parallel else V.prefix_tables_serial
+    kernel(rho, np.ascontiguousarray(size_map, np.float32), out)
     return out
 
 
