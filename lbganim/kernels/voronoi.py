@@ -262,6 +262,64 @@ def _cut_ring(i, k, bx, by, xy, x, y, grid, skip, n_skip, poly, cur, nv, r2):
     return nv, cur, r2
 
 
+#: sites a disc scan tests at a time before cutting by those within the radius
+_SCAN_BLOCK = 32
+#: largest twice-security-radius, in buckets, checked by a disc scan (a larger polygon is
+#: checked by rings of buckets outwards, which shrink it sooner)
+_SCAN_MAX = 3.0
+
+
+@jit(inline="always")
+def _scan_disc(i, xy, x, y, grid, sxy, skip, n_skip, poly, cur, nv, r2, buf):
+    """Cut site i's polygon by every site within twice the security radius, except i and
+    ``skip[:n_skip]`` (cut already); stops when the polygon is empty. Returns (nv, buffer).
+
+    The buckets meeting the disc are those of a column range per row of buckets, and
+    the sites of a range of buckets of one row are one run of ``sxy`` (the sites'
+    coordinates in bucket order), so each row is one loop over contiguous coordinates
+    that writes the sites within the radius to ``buf`` without a branch per site or per
+    bucket (those mispredict: a bucket holds 0 to 3 sites). The disc shrinks as cuts
+    shrink the polygon; a site beyond it cannot cut, so the order of the rows does not
+    matter. The ranges are widened by 1e-6 px against rounding at bucket borders.
+    """
+    bucket_size, gw, gh, start, order = grid
+    pad = 1e-6
+    gy = max(int((y - np.sqrt(4.0 * r2) - pad) / bucket_size), 0)
+    while gy < gh:
+        lim = np.sqrt(4.0 * r2) + pad
+        if gy * bucket_size > y + lim:
+            break
+        ey = max(gy * bucket_size - y, 0.0, y - (gy + 1) * bucket_size)
+        hw2 = lim * lim - ey * ey
+        if hw2 > 0.0:
+            hw = np.sqrt(hw2)
+            gx0 = min(max(int((x - hw) / bucket_size), 0), gw - 1)
+            gx1 = min(max(int((x + hw) / bucket_size), 0), gw - 1)
+            s = start[gy * gw + gx0]
+            s1 = start[gy * gw + gx1 + 1]
+            while s < s1:
+                e = min(s + _SCAN_BLOCK, s1)
+                lim2 = 4.0 * r2
+                nb = 0
+                for q in range(s, e):
+                    dx = sxy[q, 0] - x
+                    dy = sxy[q, 1] - y
+                    buf[nb] = q
+                    nb += dx * dx + dy * dy < lim2
+                for b in range(nb):
+                    j = order[buf[b]]
+                    seen = j == i
+                    for c in range(n_skip):  # no early exit: a fixed-length compare
+                        seen |= skip[c] == j
+                    if not seen:
+                        nv, cur, r2 = _cut(i, j, xy, x, y, poly, cur, nv, r2)
+                        if nv == 0:
+                            return 0, cur
+                s = e
+        gy += 1
+    return nv, cur
+
+
 @jit
 def _search(i, xy, width, height, grid, poly, cand_j, cand_d):
     """Site i's cell polygon from nothing, by the ring search; returns (nv, buffer)."""
@@ -309,14 +367,13 @@ def _search(i, xy, width, height, grid, poly, cand_j, cand_d):
 
 
 @jit
-def _search_cached(i, xy, width, height, grid, cand, poly):
+def _search_cached(i, xy, width, height, grid, cand, poly, sxy, buf):
     """Site i's cell polygon, cut first by its candidate neighbours ``cand[i]``.
 
-    Then every site within the security radius is checked, bucket by bucket: a site
+    Then every site within the security radius is checked (:func:`_scan_disc`): a site
     that bounds the cell but is missing from the list is cut there, so the polygon is
     the exact cell whatever the candidates (they only save work). Returns (nv, buffer).
     """
-    bucket_size, gw, gh, start, order = grid
     x = xy[i, 0]
     y = xy[i, 1]
     nv = _domain(poly, width, height)
@@ -329,9 +386,12 @@ def _search_cached(i, xy, width, height, grid, cand, poly):
         nc += 1
         if nv == 0:
             return 0, cur
-    # rings of buckets outwards from the site's own, until no site in a ring can lie
-    # within twice the security radius (a poor list leaves a large polygon: the rings
-    # stop as soon as the cuts found on the way have shrunk it)
+    bucket_size, gw, gh, start, order = grid
+    if 4.0 * r2 <= (_SCAN_MAX * bucket_size) ** 2:
+        return _scan_disc(i, xy, x, y, grid, sxy, cand[i], nc, poly, cur, nv, r2, buf)
+    # a poor list leaves a large polygon: rings of buckets outwards from the site's own
+    # until no site in a ring can lie within twice the security radius (they stop as
+    # soon as the cuts found on the way have shrunk it)
     bx = min(max(int(x / bucket_size), 0), gw - 1)
     by = min(max(int(y / bucket_size), 0), gh - 1)
     for k in range(max(gw, gh) + 1):
@@ -408,10 +468,9 @@ def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi
         for t in range(ta, tb):
             xc = xa + ((t + 0.5) * inv - ya) * slope
             k = t - t0
-            if xc < xlo[k]:
-                xlo[k] = xc
-            if xc > xhi[k]:
-                xhi[k] = xc
+            # unconditional stores: a compare-and-store per crossing mispredicts
+            xlo[k] = min(xlo[k], xc)
+            xhi[k] = max(xhi[k], xc)
     mass = 0.0
     sx = 0.0
     sy = 0.0
@@ -421,13 +480,18 @@ def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi
     area = 0.0
     sq = 0.0
     sm = 0.0
+    r = t0 // ss  # the pixel row of scanline t, stepped along (no division per scanline)
+    sub = t0 - r * ss
     for t in range(t0, t1):
+        if sub == ss:
+            r += 1
+            sub = 0
+        sub += 1
         xl = max(xlo[t - t0], 0.0)
         xr = min(xhi[t - t0], width)
         if xr <= xl:
             continue
         yt = (t + 0.5) * inv
-        r = t // ss
         # integrals over [xl, xr) of row r, the end pixels exact (rho constant on them)
         c = min(int(xr), w - 1)
         f = xr - c
@@ -534,18 +598,25 @@ def cell_stats_cached(xy, width, height, grid, tables, ss, use_extra, cand, neig
     k = visit.shape[0]
     cached = cand.shape[0] == n and n > 0
     record = neighbours.shape[0] == n and n > 0
+    order = grid[4]
+    # the sites' coordinates in bucket order, for the disc scans of the cached search
+    sxy = np.empty((n if cached else 0, 2))
+    for s in numba.prange(sxy.shape[0]):
+        sxy[s, 0] = xy[order[s], 0]
+        sxy[s, 1] = xy[order[s], 1]
     for ch in numba.prange(n_chunks):
         poly = np.empty((2, 4, MAX_VERTS))
         xlo = np.empty(int(height) * ss + 2)
         xhi = np.empty(int(height) * ss + 2)
         cand_j = np.empty(32, np.int64)
         cand_d = np.empty(32)
+        buf = np.empty(_SCAN_BLOCK, np.int64)
         lo = ch * k // n_chunks
         hi = (ch + 1) * k // n_chunks
         for s in range(lo, hi):
             i = visit[s]
             if cached and cand[i, 0] != UNKNOWN:
-                nv, cur = _search_cached(i, xy, width, height, grid, cand, poly)
+                nv, cur = _search_cached(i, xy, width, height, grid, cand, poly, sxy, buf)
             else:
                 nv, cur = _search(i, xy, width, height, grid, poly, cand_j, cand_d)
             px = poly[cur, _PX]
