@@ -196,6 +196,24 @@ def _cut(i, j, xy, x, y, poly, cur, nv, r2):
 
 
 @jit(inline="always")
+def _cut_always(i, j, xy, x, y, poly, cur, nv):
+    """:func:`_cut` without the security-radius test; returns (nv, cur)."""
+    ax = xy[j, 0] - x
+    ay = xy[j, 1] - y
+    if ax == 0.0 and ay == 0.0:
+        # coincident sites: the lower index owns the cell
+        if j < i:
+            nv = 0
+    else:
+        c = 0.5 * (ax * (xy[j, 0] + x) + ay * (xy[j, 1] + y))
+        m = _clip(poly, cur, nv, ax, ay, c, j)
+        if m >= 0:
+            cur = 1 - cur
+            nv = m
+    return nv, cur
+
+
+@jit(inline="always")
 def _domain(poly, width, height):
     """The domain rectangle as the starting polygon, in buffer 0; returns its vertex count."""
     poly[0, _PX, 0] = 0.0
@@ -381,11 +399,14 @@ def _search_cached(i, xy, width, height, grid, cand, poly, sxy, buf):
     r2 = _radius2(poly, cur, nv, x, y)
     k_max = cand.shape[1]
     nc = 0
+    # the candidates are nearly all neighbours: each is cut without the security-radius
+    # test (it would keep nearly all), the radius is measured once after them
     while nc < k_max and cand[i, nc] >= 0:
-        nv, cur, r2 = _cut(i, cand[i, nc], xy, x, y, poly, cur, nv, r2)
+        nv, cur = _cut_always(i, cand[i, nc], xy, x, y, poly, cur, nv)
         nc += 1
         if nv == 0:
             return 0, cur
+    r2 = _radius2(poly, cur, nv, x, y)
     bucket_size, gw, gh, start, order = grid
     if 4.0 * r2 <= (_SCAN_MAX * bucket_size) ** 2:
         return _scan_disc(i, xy, x, y, grid, sxy, cand[i], nc, poly, cur, nv, r2, buf)
