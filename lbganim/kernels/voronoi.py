@@ -11,8 +11,9 @@ needed: ``ss`` plays the role of the paper's supersampling factor, in y only.
 Between iterations the points barely move and a cell's neighbours hardly change, so
 :func:`cell_stats_cached` starts each cell from a list of candidate neighbours (last
 pass's Voronoi neighbours, carried to the new indices by :func:`carry_neighbours`) and
-then only checks, bucket by bucket, that no other site lies within the security radius:
-the same exact cells, found with fewer wasted cuts and no sorting. Every pass records
+then only checks that no other site lies within the security radius, a row of buckets
+at a time over the sites' coordinates in bucket order: the same exact cells, found
+with fewer wasted cuts and no sorting. Every pass records
 each cell's neighbours (the sites whose bisectors bound its polygon) for the next.
 
 All kernels write into arrays the caller owns. Every site is handled by one thread
