@@ -10,10 +10,11 @@ H.264 in a temporary folder, not timed. It is then rendered through the CLI
 * on a LocalCluster with one worker per core of this machine (if not 2).
 
 Each parallel render is ``--workers N`` as a user runs it: the wall time includes starting the
-cluster (each worker process imports Dask and lbganim and loads the numba cache on its first
-shot), the cut scan and the join of the segments. The start-up alone (a cluster started and
-closed, no render) is shown beside it. "CPU s" is the CPU time of the whole process tree
-(the command, ffmpeg, the cluster's processes): the work a render costs whatever else runs
+cluster (a forkserver imports Dask and lbganim once, the workers forked from it load the
+numba cache on their first shot), the cut scan and the join of the segments. The start-up
+alone (a fresh process that starts the cluster as ``--workers`` does, from importing lbganim
+to the workers ready) is shown beside it. "CPU s" is the CPU time of the whole process tree
+(the command, ffmpeg, the forkserver and the workers): the work a render costs whatever else runs
 on the machine, so its ratio to the sequential one is the overhead of going parallel,
 measurable on a loaded machine where wall times are not. The rounds are interleaved
 (sequential, then each worker count, ``repeat`` times) so that each ratio compares runs made
@@ -26,6 +27,8 @@ machine makes absolute times noisy: the load average is printed with every row.
 """
 from __future__ import annotations
 
+import contextlib
+import itertools
 import os
 import tempfile
 import time
@@ -72,26 +75,53 @@ def make_clip(path: Path, shots=SHOTS, width=WIDTH, height=HEIGHT) -> None:
     gen.close()
 
 
-def _render(clip: Path, out: Path, extra=()) -> float:
-    """Wall time of a fresh ``lbganim video`` process, as a user would run it."""
+def _render(clip: Path, out: Path, extra=()) -> tuple[float, float]:
+    """Wall time of a fresh ``lbganim video`` process, as a user would run it, and the CPU
+    seconds of the processes that :func:`_cpu` cannot see: a local cluster's workers are
+    forked from a forkserver, which reaps them, and which nobody waits for (it ends when
+    the command does). Its times, with its children's, are read until it ends."""
     import subprocess
     import sys
 
+    import psutil
+
+    log = tempfile.TemporaryFile("w+")  # not a pipe: nobody reads it while the command runs
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "out.mp4"),
-                           "--points-dir", str(out / "pts"), "--size", str(DOT), "-q", *extra],
-                          capture_output=True, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "out.mp4"),
+                             "--points-dir", str(out / "pts"), "--size", str(DOT), "-q", *extra],
+                            stdout=subprocess.DEVNULL, stderr=log, text=True)
+    me, servers, cpu = psutil.Process(proc.pid), {}, {}
+    for k in itertools.count():
+        if k % 10 == 0 and not servers:  # a scan of every process: not too often
+            with contextlib.suppress(psutil.Error):
+                for c in me.children():
+                    if "forkserver" in " ".join(c.cmdline()):
+                        servers[c.pid] = c
+        for pid, c in list(servers.items()):
+            try:
+                t = c.cpu_times()
+                cpu[pid] = t.user + t.system + t.children_user + t.children_system
+            except psutil.Error:
+                del servers[pid]
+        if proc.poll() is not None and not servers:
+            break
+        time.sleep(0.05)
+    wall = time.perf_counter() - t0
+    log.seek(0)
+    err = log.read()
+    log.close()
     if proc.returncode != 0:
-        raise RuntimeError(f"render failed ({proc.returncode}): {proc.stderr.strip()[-300:]}")
-    return time.perf_counter() - t0
+        raise RuntimeError(f"render failed ({proc.returncode}): {err.strip()[-300:]}")
+    return wall, sum(cpu.values())
 
 
 def _cpu() -> float:
-    """CPU seconds of this process and of every child it has waited for (ffmpeg, clusters)."""
+    """CPU seconds of every child this process has waited for (the commands, and whatever
+    they waited for: ffmpeg) - not its own, which is the polling of :func:`_render`."""
     import resource
 
-    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+    b = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return b.ru_utime + b.ru_stime
 
 
 def _same_points(a: Path, b: Path) -> bool:
@@ -114,17 +144,24 @@ def _load(short: bool = False) -> str:
 
 
 def _cluster_start(workers: int) -> float:
-    """Seconds to start and close the local cluster ``--workers`` starts (no render)."""
-    from ..distributed import connect
+    """Seconds a fresh process takes to start (as ``--workers`` does) and close the local
+    cluster, from importing lbganim on (no render)."""
+    import subprocess
+    import sys
 
-    t0 = time.perf_counter()
-    with connect(workers=workers) as client:
-        client.wait_for_workers(workers)
-        t = time.perf_counter() - t0
-    return t
+    code = ("import time; t0 = time.perf_counter()\n"
+            "from lbganim.distributed import connect, prestart_local_workers\n"
+            "prestart_local_workers()\n"
+            f"with connect(workers={workers}) as client:\n"
+            f"    client.wait_for_workers({workers})\n"
+            "print(time.perf_counter() - t0)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(f"cluster start failed: {p.stderr.strip()[-300:]}")
+    return float(p.stdout.split()[-1])
 
 
-def run(quick: bool = False, out=print, repeat: int = 2) -> dict:
+def run(quick: bool = False, out=print, repeat: int = 3) -> dict:
     """Time the renders, ``repeat`` rounds interleaved (sequential, then each worker count,
     so every ratio compares runs made under the same load); print a table with ``out``;
     returns the figures (the medians of the rounds' ratios)."""
@@ -146,16 +183,16 @@ def run(quick: bool = False, out=print, repeat: int = 2) -> dict:
         out(f"  {'run':<16}{'wall s':>8}{'x seq':>7}{'CPU s':>8}{'x seq':>7}{'of which start-up s':>21}   load")
         for r in range(repeat):
             c0 = _cpu()
-            seq = _render(clip, tmp / "seq")
-            seq_cpu = _cpu() - c0
+            seq, unseen = _render(clip, tmp / "seq")
+            seq_cpu = _cpu() - c0 + unseen
             rows["sequential"].append(dict(wall=seq, cpu=seq_cpu, ratio=1.0, cpu_ratio=1.0))
             out(f"  {'sequential':<16}{seq:>8.1f}{1.0:>7.2f}{seq_cpu:>8.1f}{1.0:>7.2f}{'':>21}   {_load(short=True)}")
             for workers in counts:
                 start = _cluster_start(workers)
                 dest = tmp / f"w{workers}"
                 c0 = _cpu()
-                t = _render(clip, dest, ["--workers", str(workers)])
-                cpu = _cpu() - c0
+                t, unseen = _render(clip, dest, ["--workers", str(workers)])
+                cpu = _cpu() - c0 + unseen
                 equal = _same_points(tmp / "seq" / "pts", dest / "pts")
                 rows[f"workers{workers}"].append(dict(wall=t, cpu=cpu, ratio=t / seq, cpu_ratio=cpu / seq_cpu,
                                                       startup=start, equal=equal))

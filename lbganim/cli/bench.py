@@ -57,5 +57,5 @@ def run(args) -> int:
     if "dask" in parts:
         from ..bench import dask
 
-        dask.run(quick=args.quick, repeat=1 if args.quick else 2)
+        dask.run(quick=args.quick, repeat=1 if args.quick else 3)
     return 0
