@@ -181,29 +181,21 @@ def _radius2(poly, cur, nv, x, y):
 
 @jit(inline="always")
 def _cut(i, j, xy, x, y, poly, cur, nv, r2):
-    """Clip site i's polygon by the bisector with site j; returns (nv, cur, r2)."""
+    """:func:`_cut_always` where the bisector can reach the polygon (site j within twice
+    the security radius r2); returns (nv, cur, r2) with the new security radius."""
     ax = xy[j, 0] - x
     ay = xy[j, 1] - y
-    d2 = ax * ax + ay * ay
-    if d2 < 4.0 * r2:  # else the bisector lies beyond every vertex
-        if d2 == 0.0:
-            # coincident sites: the lower index owns the cell
-            if j < i:
-                nv = 0
-                r2 = 0.0
-        else:
-            c = 0.5 * (ax * (xy[j, 0] + x) + ay * (xy[j, 1] + y))
-            m = _clip(poly, cur, nv, ax, ay, c, j)
-            if m >= 0:
-                cur = 1 - cur
-                nv = m
-                r2 = _radius2(poly, cur, nv, x, y)  # the new security radius
+    if ax * ax + ay * ay < 4.0 * r2:  # else the bisector lies beyond every vertex
+        m, side = _cut_always(i, j, xy, x, y, poly, cur, nv)
+        if m != nv or side != cur:
+            r2 = _radius2(poly, side, m, x, y)  # 0 for a cell given to a coincident site
+        nv, cur = m, side
     return nv, cur, r2
 
 
 @jit(inline="always")
 def _cut_always(i, j, xy, x, y, poly, cur, nv):
-    """:func:`_cut` without the security-radius test; returns (nv, cur)."""
+    """Clip site i's polygon by the bisector with site j; returns (nv, cur)."""
     ax = xy[j, 0] - x
     ay = xy[j, 1] - y
     if ax == 0.0 and ay == 0.0:
