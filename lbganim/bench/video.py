@@ -13,7 +13,8 @@ panned and zoomed. Each is stippled twice:
 * as a user runs it: ``lbganim video clip.mp4 -o out.mp4`` in a fresh process, timed from
   start-up to the closed file (imports, warm-up, frame 0 and encoding included).
 
-The dot size gives about 20k dots at 720p and 45k at 1080p on the first frame.
+The dot size gives about 20k dots at 720p and 45k at 1080p on the first frame; each clip
+has 120 frames (12 with ``--quick``).
 Targets (whole process, 2 cores): >= 12 frames/s at 1280x720 with camera motion, >= 20
 with a static camera, >= 6 at 1920x1080.
 
@@ -246,7 +247,8 @@ def run(quick: bool = False) -> None:
     (``lbganim video`` from start-up to the closed file) on the same clip."""
     import numba
 
-    n = 12 if quick else 60
+    # 120 frames: issue 8 measures the whole process on a 120-frame 720p clip
+    n = 12 if quick else 120
     print("lbganim video benchmark (render_animation: decode -> density -> DIS flow -> advect -> "
           "LBG -> render -> H.264)")
     print(f"numba threads: {numba.get_num_threads()}; timings on a shared machine are noisy: "
