@@ -16,7 +16,9 @@ alone (a fresh process that starts the cluster as ``--workers`` does, from impor
 to the workers ready) is shown beside it. "CPU s" is the CPU time of the whole process tree
 (the command, ffmpeg, the forkserver and the workers): the work a render costs whatever else runs
 on the machine, so its ratio to the sequential one is the overhead of going parallel,
-measurable on a loaded machine where wall times are not. The rounds are interleaved
+measurable on a loaded machine where wall times are not. "bound" is that CPU time spread
+over the cores a run can use, over the sequential wall time: the ratio the run would reach
+with every core busy from its start to its end (its fixed start-up included). The rounds are interleaved
 (sequential, then each worker count, ``repeat`` times) so that each ratio compares runs made
 in the same minute; the summary gives the medians. Every parallel render's points files are
 compared with the sequential ones (they must be equal bit for bit). Kernels are compiled /
@@ -180,13 +182,15 @@ def run(quick: bool = False, out=print, repeat: int = 3) -> dict:
         warmup()
         make_clip(tmp / "warm.mp4", (3, 2), 160, 90)
         _render(tmp / "warm.mp4", tmp / "warm")  # OpenCV, ffmpeg and numba ready
-        out(f"  {'run':<16}{'wall s':>8}{'x seq':>7}{'CPU s':>8}{'x seq':>7}{'of which start-up s':>21}   load")
+        out(f"  {'run':<16}{'wall s':>8}{'x seq':>7}{'CPU s':>8}{'x seq':>7}{'of which start-up s':>21}"
+            f"{'bound':>7}   load")
         for r in range(repeat):
             c0 = _cpu()
             seq, unseen = _render(clip, tmp / "seq")
             seq_cpu = _cpu() - c0 + unseen
             rows["sequential"].append(dict(wall=seq, cpu=seq_cpu, ratio=1.0, cpu_ratio=1.0))
-            out(f"  {'sequential':<16}{seq:>8.1f}{1.0:>7.2f}{seq_cpu:>8.1f}{1.0:>7.2f}{'':>21}   {_load(short=True)}")
+            out(f"  {'sequential':<16}{seq:>8.1f}{1.0:>7.2f}{seq_cpu:>8.1f}{1.0:>7.2f}{'':>21}{'':>7}   "
+                f"{_load(short=True)}")
             for workers in counts:
                 start = _cluster_start(workers)
                 dest = tmp / f"w{workers}"
@@ -194,18 +198,22 @@ def run(quick: bool = False, out=print, repeat: int = 3) -> dict:
                 t, unseen = _render(clip, dest, ["--workers", str(workers)])
                 cpu = _cpu() - c0 + unseen
                 equal = _same_points(tmp / "seq" / "pts", dest / "pts")
+                # the wall ratio if every core were busy from start to end: the run's CPU
+                # time spread over the cores it can use, over the sequential wall time
+                bound = cpu / min(workers, cores) / seq
                 rows[f"workers{workers}"].append(dict(wall=t, cpu=cpu, ratio=t / seq, cpu_ratio=cpu / seq_cpu,
-                                                      startup=start, equal=equal))
+                                                      startup=start, equal=equal, bound=bound))
                 label = f"--workers {workers}" + ("" if equal else "  POINTS DIFFER")
-                out(f"  {label:<16}{t:>8.1f}{t / seq:>7.2f}{cpu:>8.1f}{cpu / seq_cpu:>7.2f}{start:>21.1f}   "
-                    f"{_load(short=True)}")
+                out(f"  {label:<16}{t:>8.1f}{t / seq:>7.2f}{cpu:>8.1f}{cpu / seq_cpu:>7.2f}{start:>21.1f}"
+                    f"{bound:>7.2f}   {_load(short=True)}")
     figures = {k: dict(rounds=v, **{m: float(np.median([x[m] for x in v]))
                                     for m in ("wall", "cpu", "ratio", "cpu_ratio")})
                for k, v in rows.items()}
     ratio = figures["workers2"]["ratio"]
+    bound = float(np.median([x["bound"] for x in rows["workers2"]]))
     out(f"  target: --workers 2 <= {TARGET} x sequential (wall, start-up included): "
-        f"{'met' if ratio <= TARGET else 'missed'} (median {ratio:.2f}, CPU {figures['workers2']['cpu_ratio']:.2f}); "
-        f"{_load()}")
+        f"{'met' if ratio <= TARGET else 'missed'} (median {ratio:.2f}, CPU {figures['workers2']['cpu_ratio']:.2f}; "
+        f"bound {bound:.2f}: its CPU time spread over {min(2, cores)} busy cores); {_load()}")
     return figures
 
 

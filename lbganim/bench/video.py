@@ -176,8 +176,9 @@ def _ms(values) -> tuple[float, float]:
     return (statistics.median(v), statistics.fmean(v)) if v else (math.nan, math.nan)
 
 
-def report(run: dict, label: str) -> dict:
-    """Print the per-stage table of one render; returns the medians (ms) and fps."""
+def report(run: dict, label: str, target: float | None = None) -> dict:
+    """Print the per-stage table of one render; returns the medians (ms) and fps.
+    ``target``: frames/s, whose CPU budget per frame on this machine's cores is printed."""
     w, h = run["size"]
     log, src = run["frames"], run["src"]
     n = len(log)
@@ -222,6 +223,12 @@ def report(run: dict, label: str) -> dict:
     m, a = _ms(frame_times)
     c, _ = _ms([cpu[i] for i in steady if i < len(cpu)])
     print(f"  {'frame (all)':<15}{m:>10.1f}{a:>10.1f}   (CPU time of all threads: {c:.0f} ms median)")
+    if target:
+        import os
+
+        cores = os.cpu_count() or 1
+        print(f"  CPU budget at {target:g} frames/s on {cores} cores: {1000.0 * cores / target:.0f} ms a frame "
+              f"(this render: {c:.0f})")
     if rec:
         print(f"  cells recomputed per frame: {100 * statistics.median(rec):.1f} % (median)")
     fps_median = 1000.0 / m if m > 0 else math.nan
@@ -269,7 +276,7 @@ def run(quick: bool = False) -> None:
                 first = next(iter(src))[1]
             rho = darkness(to_grey(first))
             dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * dots))
-            r = report(stipple_clip(clip, tmp / "out.mp4", dot), f"{label} (dot {dot:.2f} px)")
+            r = report(stipple_clip(clip, tmp / "out.mp4", dot), f"{label} (dot {dot:.2f} px)", target)
             wall = whole_process(clip, tmp / "whole.mp4", dot)
             print(f"  whole process (lbganim video, fresh process, {n} frames): {wall:.1f} s, "
                   f"{n / wall:.1f} frames/s (target >= {target:g})")
