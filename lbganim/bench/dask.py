@@ -18,8 +18,9 @@ to the workers ready) is shown beside it. "CPU s" is the CPU time of the whole p
 on the machine, so its ratio to the sequential one is the overhead of going parallel,
 measurable on a loaded machine where wall times are not. "bound" is that CPU time spread
 over the cores a run can use, over the sequential wall time: the ratio the run would reach
-with every core busy from its start to its end (its fixed start-up included). The rounds are interleaved
-(sequential, then each worker count, ``repeat`` times) so that each ratio compares runs made
+with every core busy from its start to its end (its fixed start-up included). The rounds
+are interleaved (sequential, then each worker count, ``repeat`` times) so that each ratio
+compares runs made
 in the same minute; the summary gives the medians. Every parallel render's points files are
 compared with the sequential ones (they must be equal bit for bit). Kernels are compiled /
 loaded from the numba cache by a warm-up render before anything is timed.

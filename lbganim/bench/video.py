@@ -226,7 +226,7 @@ def report(run: dict, label: str, target: float | None = None) -> dict:
     if target:
         import os
 
-        cores = os.cpu_count() or 1
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         print(f"  CPU budget at {target:g} frames/s on {cores} cores: {1000.0 * cores / target:.0f} ms a frame "
               f"(this render: {c:.0f})")
     if rec:
