@@ -20,8 +20,7 @@ measurable on a loaded machine where wall times are not. "bound" is that CPU tim
 over the cores a run can use, over the sequential wall time: the ratio the run would reach
 with every core busy from its start to its end (its fixed start-up included). The rounds
 are interleaved (sequential, then each worker count, ``repeat`` times) so that each ratio
-compares runs made
-in the same minute; the summary gives the medians. Every parallel render's points files are
+compares runs made in the same minute; the summary gives the medians. Every parallel render's points files are
 compared with the sequential ones (they must be equal bit for bit). Kernels are compiled /
 loaded from the numba cache by a warm-up render before anything is timed.
 
