@@ -132,6 +132,29 @@ def test_points_files_follow_the_contract(render):
         prev = d["id"]
 
 
+def test_points_file_is_a_deflated_npz_that_numpy_reads_exactly(tmp_path):
+    import zipfile
+
+    from lbganim.io.points import save_points
+
+    rng = np.random.default_rng(3)
+    xy, d, ids = rng.random((500, 2)) * 40, np.full(500, 3.0), np.arange(500, dtype=np.int64) * 7
+    extra = dict(mass_ratio=rng.random(500), reference=rng.random((9, 11)).astype(np.float32),
+                 next_id=np.int64(4000))
+    path = tmp_path / "frame_000004.npz"
+    save_points(path, xy, d, ids, 40, 30, frame=4, **extra)
+    with zipfile.ZipFile(path) as z:  # numpy's own layout: one NAME.npy member per array, deflated
+        infos = z.infolist()
+    names = ["xy", "diameter", "id", "width", "height", "frame", "mass_ratio", "reference", "next_id"]
+    assert [i.filename for i in infos] == [f"{n}.npy" for n in names]
+    assert all(i.compress_type == zipfile.ZIP_DEFLATED for i in infos)
+    assert path.stat().st_size < 0.9 * sum(i.file_size for i in infos)  # stored would be > 1
+    with np.load(path, allow_pickle=False) as z:
+        for name, want in dict(xy=xy, diameter=d, id=ids, width=40, height=30, frame=4, **extra).items():
+            got = z[name]
+            assert got.dtype == np.asarray(want).dtype and np.array_equal(got, want), name
+
+
 def test_video_gif_png_svg_outputs(render, clip):
     from lbganim.render import raster
 

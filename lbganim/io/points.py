@@ -11,6 +11,11 @@ from ..errors import LbganimError
 from .atomic import write_bytes
 
 FIELDS = ("xy", "diameter", "id", "width", "height")
+#: deflate level of the arrays in a points file. Every frame of a render with --points-dir
+#: (and every frame of a parallel render) writes one, on the frame loop's thread. Measured
+#: on 29.6k dots with the animation's state: level 6 (np.savez_compressed) 86 ms and
+#: 936 KB; level 1 34 ms and 971 KB; stored 1.8 ms and 1.73 MB.
+DEFLATE_LEVEL = 1
 
 
 def save_points(path, xy, diameter, ids, width, height, frame=None, **extra) -> None:
@@ -23,7 +28,11 @@ def save_points(path, xy, diameter, ids, width, height, frame=None, **extra) -> 
         data["frame"] = np.int64(frame)
     data.update({k: np.asarray(v) for k, v in extra.items()})
     buf = io.BytesIO()
-    np.savez_compressed(buf, **data)
+    # np.savez_compressed's layout (one NAME.npy member per array) at a faster level
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=DEFLATE_LEVEL) as z:
+        for name, value in data.items():
+            with z.open(f"{name}.npy", "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, value, allow_pickle=False)
     write_bytes(path, buf.getvalue())
 
 
