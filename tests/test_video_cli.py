@@ -480,3 +480,45 @@ def test_metrics_without_survivors_is_quiet(tmp_path, capsys):
     rc, out, err = run_cli(capsys, "metrics", tmp_path, "--zoom", "1.02", "-q")
     assert rc == 0, err
     assert out.strip().splitlines()[-1].split()[:2] == ["mean", "0.0000"]
+
+
+def test_atomic_writes_from_two_threads_keep_the_umask_and_the_file_modes(tmp_path):
+    """The points files are written beside the frame loop's own files: atomic writes from
+    several threads at once must leave the process umask as it was and give every file
+    the usual mode (reading the umask sets it)."""
+    import os
+    import stat
+    import threading
+
+    from lbganim.io.atomic import write_bytes
+
+    old = os.umask(0o027)
+    try:
+        def many(k):
+            for j in range(300):
+                write_bytes(tmp_path / f"t{k}_{j % 5}.bin", b"x")
+
+        threads = [threading.Thread(target=many, args=(k,)) for k in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert os.umask(0o027) == 0o027
+        modes = {stat.S_IMODE(p.stat().st_mode) for p in tmp_path.glob("t*.bin")}
+        assert modes == {0o640}
+        assert not list(tmp_path.glob(".*part*"))
+    finally:
+        os.umask(old)
+
+
+def test_atomic_write_interrupted_right_after_creating_its_temporary_leaves_nothing(tmp_path, monkeypatch):
+    """A stop (Ctrl-C) between creating the temporary file and writing it removes it."""
+    import lbganim.io.atomic as A
+
+    def stop(*_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(A.os, "chmod", stop)
+    with pytest.raises(KeyboardInterrupt):
+        A.write_bytes(tmp_path / "f.png", b"x")
+    assert list(tmp_path.iterdir()) == []

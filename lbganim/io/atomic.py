@@ -5,6 +5,7 @@ import contextlib
 import glob
 import os
 import tempfile
+import threading
 from pathlib import Path
 
 
@@ -20,9 +21,9 @@ def atomic_path(path, suffix=None):
     path.parent.mkdir(parents=True, exist_ok=True)
     ext = suffix if suffix is not None else "".join(path.suffixes[-1:])
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{ext}", dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
-    try:
+    try:  # from here on a stop (Ctrl-C between two of these lines) removes the file too
+        os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         yield Path(tmp)
         os.replace(tmp, path)
     except BaseException:
@@ -50,9 +51,15 @@ def remove_leftovers(paths) -> int:
     return n
 
 
+#: reading the umask sets it: two threads reading at once (the frame loop's files and the
+#: points files behind it) could leave the process with umask 0
+_UMASK_LOCK = threading.Lock()
+
+
 def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
+    with _UMASK_LOCK:
+        mask = os.umask(0)
+        os.umask(mask)
     return mask
 
 
