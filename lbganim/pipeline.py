@@ -210,6 +210,11 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     done = _resume_point(pdir, outputs, first, config_text) if resume else 0
     _start_files(pdir, outputs, resume, config_text)
     writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
+    points = None
+    if pdir is not None:
+        from .io.sinks import BackgroundSink
+
+        points = BackgroundSink(_PointsFiles(pdir, w, h, before_write), maxsize=2, copy=False)
     stats = RenderStats()
     bar = None
     if progress:
@@ -223,12 +228,6 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     frames = prepare_frames(frames, animator)
     ahead = _Ahead(frames, prefetch) if prefetch > 0 else None
     frames = ahead if ahead is not None else frames
-    # started last before the loop, whose handlers close it
-    points = None
-    if pdir is not None:
-        from .io.sinks import BackgroundSink
-
-        points = BackgroundSink(_PointsFiles(pdir, w, h, before_write), maxsize=2, copy=False)
     try:
         while True:
             t0 = time.perf_counter()
