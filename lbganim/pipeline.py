@@ -14,7 +14,6 @@ from the last one with the saved state, giving the same result as an uninterrupt
 """
 from __future__ import annotations
 
-import contextlib
 import queue
 import sys
 import threading
@@ -148,32 +147,6 @@ class _Ahead:
         self._thread.join()
 
 
-class _PointsFiles:
-    """The points files of finished frames, written in order on a thread (a
-    :class:`~lbganim.io.sinks.BackgroundSink` around this): their deflate releases the GIL, so
-    it runs beside the next frame's stippling instead of before it (34 ms a frame at 30k
-    dots). ``before_write(n)`` is asked again just before frame n's file is written."""
-
-    def __init__(self, pdir: Path, width: int, height: int, before_write=None):
-        self.path, self.size = str(pdir), None
-        self.pdir, self.width, self.height, self.before_write = pdir, width, height, before_write
-
-    def write(self, item):
-        n, dots, state = item
-        if self.before_write is not None:
-            self.before_write(n)
-        save_points(self.pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
-                    self.width, self.height, frame=n, **state)
-
-    def close(self):
-        pass
-
-
-def _owned(value):
-    """A copy the points thread may keep while the frame loop goes on."""
-    return np.array(value, copy=True) if isinstance(value, np.ndarray) else value
-
-
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
                      label="frames", first=0, on_frame=None, prefetch: int = PREFETCH,
@@ -210,11 +183,6 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     done = _resume_point(pdir, outputs, first, config_text) if resume else 0
     _start_files(pdir, outputs, resume, config_text)
     writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
-    points = None
-    if pdir is not None:
-        from .io.sinks import BackgroundSink
-
-        points = BackgroundSink(_PointsFiles(pdir, w, h, before_write), maxsize=2, copy=False)
     stats = RenderStats()
     bar = None
     if progress:
@@ -258,9 +226,9 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
                 cut = fr.cut
                 if before_write is not None:
                     before_write(n)
-                if points is not None:
-                    state = {k: _owned(v) for k, v in animator.state().items()}
-                    points.write((n, {k: _owned(dots[k]) for k in ("xy", "diameter", "id")}, state))
+                if pdir is not None:
+                    save_points(pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
+                                w, h, frame=n, **animator.state())
             t0 = time.perf_counter()
             stats.points.append(len(dots["xy"]))
             writer.write(n, dots)
@@ -271,15 +239,9 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             if on_frame is not None:
                 on_frame(n)
         t0 = time.perf_counter()
-        if points is not None:
-            points.close()  # every finished frame's file is written when the render returns
         writer.close()
         stats.add({"render+encode": time.perf_counter() - t0})
     except BaseException:
-        if points is not None and not points.closed:
-            # the frames finished before an error or a stop keep their files
-            with contextlib.suppress(Exception):
-                points.close()
         writer.abort()
         raise
     finally:

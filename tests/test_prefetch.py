@@ -158,30 +158,3 @@ def test_density_tables_made_ahead_are_the_stipplers_own(rng, model):
     assert Animator(sp, DP, AnimateParams(), make_flow("dis-fast")).tables_of(rho).shape == own.tables.shape
     assert Animator(SP.replace(size_model="map", size_map="x.png"), DP, AnimateParams(),
                     make_flow("dis-fast")).tables_of(rho) is None  # its map is read by the stippling
-
-
-class Stop(Exception):
-    pass
-
-
-def test_points_files_written_behind_the_loop_are_complete_and_stop_where_the_render_stops(tmp_path):
-    """The points files are written on a thread behind the frame loop: when the render
-    returns every one is there, equal to those of a render in turn (prefetch 0, the same
-    files); when it stops at a frame (``before_write`` raises there, as a shot task whose
-    render has ended does) the frames before it keep their files and none after is written."""
-    frames = clip(n=7, cut_at=None)
-    flow = make_flow("dis-fast")
-    whole = render(tmp_path, "whole", Animator(SP, DP, AnimateParams(), flow), frames, 2)
-    assert_same([whole, render(tmp_path, "turn", Animator(SP, DP, AnimateParams(), flow), frames, 0)])
-
-    def stop_at_4(n):
-        if n == 4:
-            raise Stop
-
-    pdir = tmp_path / "stopped"
-    with pytest.raises(Stop):
-        render_animation(enumerate(frames), Animator(SP, DP, AnimateParams(), flow), [], fps=24.0,
-                         size=(W, H), points_dir=pdir, before_write=stop_at_4)
-    assert sorted(p.name for p in pdir.glob("frame_*.npz")) == [POINTS_NAME.format(k) for k in range(4)]
-    assert_same([[load_points(pdir / POINTS_NAME.format(k)) for k in range(4)], whole[:4]])
-    assert not list(pdir.glob(".*.part*"))  # no temporary file left behind
