@@ -158,3 +158,28 @@ def test_density_tables_made_ahead_are_the_stipplers_own(rng, model):
     assert Animator(sp, DP, AnimateParams(), make_flow("dis-fast")).tables_of(rho).shape == own.tables.shape
     assert Animator(SP.replace(size_model="map", size_map="x.png"), DP, AnimateParams(),
                     make_flow("dis-fast")).tables_of(rho) is None  # its map is read by the stippling
+
+
+class Stop(Exception):
+    pass
+
+
+def test_points_files_stop_where_the_render_stops(tmp_path):
+    """A render stopped at a frame (``before_write`` raises there, as a shot task whose
+    render has ended does) keeps the files of the frames before it, equal to a whole
+    render's, and writes none after it."""
+    frames = clip(n=7, cut_at=None)
+    flow = make_flow("dis-fast")
+    whole = render(tmp_path, "whole", Animator(SP, DP, AnimateParams(), flow), frames, 2)
+
+    def stop_at_4(n):
+        if n == 4:
+            raise Stop
+
+    pdir = tmp_path / "stopped"
+    with pytest.raises(Stop):
+        render_animation(enumerate(frames), Animator(SP, DP, AnimateParams(), flow), [], fps=24.0,
+                         size=(W, H), points_dir=pdir, before_write=stop_at_4)
+    assert sorted(p.name for p in pdir.glob("frame_*.npz")) == [POINTS_NAME.format(k) for k in range(4)]
+    assert_same([[load_points(pdir / POINTS_NAME.format(k)) for k in range(4)], whole[:4]])
+    assert not list(pdir.glob(".*.part*"))  # no temporary file left behind

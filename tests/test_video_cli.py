@@ -483,7 +483,7 @@ def test_metrics_without_survivors_is_quiet(tmp_path, capsys):
 
 
 def test_atomic_writes_from_two_threads_keep_the_umask_and_the_file_modes(tmp_path):
-    """The points files are written beside the frame loop's own files: atomic writes from
+    """Sinks write on their own threads beside the frame loop's files: atomic writes from
     several threads at once must leave the process umask as it was and give every file
     the usual mode (reading the umask sets it)."""
     import os

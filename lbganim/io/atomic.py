@@ -51,8 +51,8 @@ def remove_leftovers(paths) -> int:
     return n
 
 
-#: reading the umask sets it: two threads reading at once (the frame loop's files and the
-#: points files behind it) could leave the process with umask 0
+#: reading the umask sets it: two threads reading at once (the frame loop's files and a
+#: sink's thread) could leave the process with umask 0
 _UMASK_LOCK = threading.Lock()
 
 

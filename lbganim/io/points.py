@@ -12,7 +12,7 @@ from .atomic import write_bytes
 
 FIELDS = ("xy", "diameter", "id", "width", "height")
 #: deflate level of the arrays in a points file. Every frame of a render with --points-dir
-#: (and every frame of a parallel render) writes one, beside the frame loop. Measured
+#: (and every frame of a parallel render) writes one, on the frame loop's thread. Measured
 #: on 29.6k dots with the animation's state: level 6 (np.savez_compressed) 86 ms and
 #: 936 KB; level 1 34 ms and 971 KB; stored 1.8 ms and 1.73 MB.
 DEFLATE_LEVEL = 1
