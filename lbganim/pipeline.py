@@ -196,6 +196,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     frames = prepare_frames(frames, animator)
     ahead = _Ahead(frames, prefetch) if prefetch > 0 else None
     frames = ahead if ahead is not None else frames
+    n_started = None
     try:
         while True:
             t0 = time.perf_counter()
@@ -206,6 +207,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
             # decoding or fractal, density, flow (with prefetch: the wait for them)
             stats.add({"source": time.perf_counter() - t0})
             n = first + stats.frames + stats.resumed
+            n_started = n
             if dens is not None and not (n < done and dens.frame_path(n).exists()):
                 # black = full ink: 1 - density, quantised
                 _write_png(dens.frame_path(n), np.rint((1.0 - frame.rho) * 255.0).astype(np.uint8))
@@ -243,6 +245,14 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         stats.add({"render+encode": time.perf_counter() - t0})
     except BaseException:
         writer.abort()
+        if n_started is not None:
+            # a stop signal can land inside tempfile.mkstemp, before atomic_path may clean up:
+            # this frame's temporaries go here, once nothing writes any more
+            from .io.atomic import remove_leftovers
+
+            remove_leftovers([p for p in (pdir / POINTS_NAME.format(n_started) if pdir else None,
+                                          dens.frame_path(n_started) if dens is not None else None)
+                              if p is not None] + [o.frame_path(n_started) for o in writer.seqs])
         raise
     finally:
         if ahead is not None:
