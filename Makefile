@@ -8,10 +8,13 @@ STAMP := $(VENV)/.installed
 
 setup: $(STAMP)
 
+# An editable install compiles none of the package's bytecode: where PYTHONDONTWRITEBYTECODE
+# is set (as on this machine), every lbganim process compiled 17k lines again, about 0.15 s.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m compileall -q lbganim
 	touch $(STAMP)
 
 demo: $(STAMP)

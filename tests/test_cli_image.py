@@ -317,3 +317,27 @@ def test_absurdly_small_dots_are_refused_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "larger size" in err
     assert not (tmp_path / "out.png").exists()
+
+
+def test_the_program_entry_returns_mains_status_with_its_objects_frozen(image, tmp_path, monkeypatch):
+    """``lbganim`` (console script, ``python -m``) is :func:`command`: main's exit status,
+    the output complete, and the objects left out of the exit's collections."""
+    import gc
+
+    from lbganim.cli import command
+
+    entry = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert entry["lbganim"] == "lbganim.cli:command"
+    out = tmp_path / "o.png"
+    monkeypatch.setattr(sys, "argv", ["lbganim", "image", str(image), "-o", str(out), "-q"])
+    try:
+        assert command() == 0
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+    assert out.stat().st_size > 0
+    monkeypatch.setattr(sys, "argv", ["lbganim", "image", str(tmp_path / "missing.png"), "-o", str(out)])
+    try:
+        assert command() == 2
+    finally:
+        gc.unfreeze()

@@ -108,6 +108,26 @@ def main(argv=None) -> int:
         _restore(old)
 
 
+def command() -> int:
+    """The ``lbganim`` program (console script and ``python -m lbganim``): :func:`main`,
+    then a quick exit.
+
+    At exit the interpreter clears every module and runs full garbage collections over the
+    ~120k objects that numpy, numba, OpenCV and Dask leave: 0.3-0.45 s of every
+    ``lbganim`` process on this machine, after its outputs are closed (measured on
+    ``lbganim image``, with perf: nearly all of it in ``gc_collect_main``). Frozen objects
+    are left out of those collections and the OS reclaims the memory. Everything the
+    command writes is closed before :func:`main` returns, and exit handlers (temporary
+    folders, Dask, multiprocessing) still run. Not done in :func:`main`, which tests call
+    in one long-lived process.
+    """
+    rc = main()
+    import gc
+
+    gc.freeze()
+    return rc
+
+
 def _restore(old):
     import signal
 
