@@ -651,9 +651,11 @@ def concat_segments(segments, path, n_frames: int) -> bool:
                    "-y", "-f", "concat", "-safe", "0", "-i", str(listing), "-map", "0:v", "-c", "copy"]
             if fmt in ("mp4", "mov"):
                 cmd += ["-movflags", "+faststart"]
-            cmd += ["-f", fmt, "file:" + str(tmp)]
+            # the frames written, from ffmpeg's own progress report: a second ffmpeg run to
+            # count them cost 0.3 s at the end of every parallel render (measured)
+            cmd += ["-progress", "pipe:1", "-f", fmt, "file:" + str(tmp)]
             p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True)
-            if p.returncode != 0 or count_frames(tmp) != n_frames:
+            if p.returncode != 0 or _progress_frames(p.stdout, tmp) != n_frames:
                 raise _NotJoined
     except _NotJoined:
         return False
@@ -664,6 +666,16 @@ def concat_segments(segments, path, n_frames: int) -> bool:
 
 class _NotJoined(Exception):
     pass
+
+
+def _progress_frames(report: bytes, path) -> int:
+    """Frames written, the last ``frame=`` of an ffmpeg ``-progress`` report (counted in
+    ``path`` when the report has none)."""
+    lines = [ln for ln in report.decode("ascii", "replace").splitlines() if ln.startswith("frame=")]
+    try:
+        return int(lines[-1].split("=", 1)[1])
+    except (IndexError, ValueError):
+        return count_frames(path)
 
 
 def count_frames(path) -> int:

@@ -516,3 +516,27 @@ def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
     # shot tasks list the folder when they start: even an input's own frames would feed it
     one_line_error(capsys, [seq, "-o", f"{seq}/out%d.png", "-q", "--workers", "2"], "would become frames")
     assert sorted(p.name for p in seq.iterdir()) == ["f0.png", "f1.png", "f2.png"]
+
+
+def test_concat_segments_joins_exactly_the_frames_expected(tmp_path):
+    """Segments joined without re-encoding give the sum of their frames; an expected count
+    the join does not give is refused and the output left untouched."""
+    from lbganim.distributed import concat_segments, count_frames
+
+    segments = []
+    for k, n in enumerate((5, 7)):
+        path = tmp_path / f"s{k}.mp4"
+        gen = imageio_ffmpeg.write_frames(str(path), (W, H), fps=FPS, codec="libx264", macro_block_size=1,
+                                          pix_fmt_out="yuv420p", ffmpeg_log_level="error")
+        gen.send(None)
+        for t in range(n):
+            gen.send(np.full((H, W, 3), 20 * t + 100 * k, np.uint8))
+        gen.close()
+        segments.append(path)
+    out = tmp_path / "joined.mp4"
+    assert concat_segments(segments, out, 12)
+    assert count_frames(out) == 12
+    out.unlink()
+    assert not concat_segments(segments, out, 13)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s0.mp4", "s1.mp4"]
