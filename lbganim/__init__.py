@@ -17,8 +17,26 @@ import os as _os
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from .errors import LbganimError
-from .params import DensityParams, RenderParams, StippleParams
-from .stipple import Result, Stippler, stipple_image
 
 __all__ = ["LbganimError", "DensityParams", "RenderParams", "StippleParams", "Result", "Stippler",
            "stipple_image", "__version__"]
+
+#: where the lazy names of the package live. Imported on first use: importing the stippler
+#: imports numba (0.4 s), which ``lbganim --help`` does not need, and a parallel render starts
+#: its workers' forkserver before it (both import at once on two cores)
+_LAZY = {"DensityParams": "params", "RenderParams": "params", "StippleParams": "params",
+         "Result": "stipple", "Stippler": "stipple", "stipple_image": "stipple"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

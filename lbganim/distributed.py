@@ -7,8 +7,8 @@ seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
 1. **scan** (per input, in this process on a thread, while the cluster starts): decode the
    input once and run the cut detector, the same one the sequential frame loop runs
    online, giving the shot list;
-2. **render_shot** (one task per shot, longest first): open the input at the shot's first
-   frame and run the ordinary frame loop (:func:`lbganim.pipeline.render_animation`) over
+2. **render_shot** (one task per shot, the most work first: :func:`shot_cost`): open the
+   input at the shot's first frame and run the ordinary frame loop (:func:`lbganim.pipeline.render_animation`) over
    the shot. It writes the points files and PNG/SVG frames under their final names, exactly
    what a sequential run writes, and one video segment per video output;
 3. **assemble** (here, in the calling process): join the segments of each video output
@@ -42,7 +42,10 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .errors import LbganimError
+from .forkserver import FORKSERVER_PRELOAD, prestart_local_workers, require_dask  # noqa: F401
 from .pipeline import POINTS_NAME, Output
 from .shots import Shot, shots_from_cuts
 
@@ -59,19 +62,13 @@ DASK_CONFIG = {
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.client.scheduler-info-interval": "10s",
+    # a local cluster's scheduler gives a worker its next shot when it is free, not one
+    # ahead (Dask's default 1.1 rounds up to two tasks per one-thread worker): the order
+    # of the shots by their work (render_jobs) is then the order they are taken in
+    "distributed.scheduler.worker-saturation": 1.0,
     # no MALLOC_TRIM_THRESHOLD_ in local workers (see _set_threads)
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
-#: what a local cluster's worker processes import once, in the forkserver they are forked
-#: from (not each one on its first shot): Dask, and the modules a shot task runs. Only
-#: imported, nothing run: a process that has run numba's OpenMP or OpenCV's thread pool
-#: cannot be forked safely (a forked child of a process that used OpenCV's pool hangs in
-#: ``cv2.setNumThreads``), so the workers are not forked from this process, which has.
-#: Measured at a 2-worker start on this 2-core machine: the workers ready 1.0-1.2 s after
-#: the start with spawn, then 0.8-1.2 CPU-s each importing on the first shot; 1.5 s with
-#: this preload, then 0.6 CPU-s each (the numba cache); closed in 0.05 s instead of 0.6 s.
-FORKSERVER_PRELOAD = ["distributed", "lbganim.distributed", "lbganim.pipeline", "lbganim.animate",
-                      "lbganim.flow.opencv", "lbganim.warmup"]
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 
@@ -177,16 +174,49 @@ def _set_threads(threads: int):
             libc.mallopt(_M_TRIM_THRESHOLD, 2 * _MMAP_THRESHOLD_MAX)
 
 
-def scan(job: Job) -> tuple[list[int], int]:
-    """The input's cut frame numbers and frame count (the sequential loop's decisions)."""
+def scan(job: Job) -> tuple[list[int], int, list[float]]:
+    """The input's cut frame numbers and frame count (the sequential loop's decisions), and
+    each frame's ink: its darkness mass, which :func:`shot_cost` turns into work."""
     from .animate import Animator
     from .io.frames import open_source
     from .shots import detect_cuts
 
     ap, sp, dp = job.params[:3]
     anim = Animator(sp, dp, ap, flow=None)  # only for its grey conversion (colour's too)
+    ink = []
+
+    def greys(src):
+        for k, (_, f) in enumerate(src):
+            rho, grey = anim.density_of(f)
+            ink.append(float(rho.sum(dtype=np.float64)))
+            yield k, grey
+
     with open_source(job.input, start=job.start, frames=job.frames, resize=job.resize) as src:
-        return detect_cuts(((k, anim.density_of(f)[1]) for k, (_, f) in enumerate(src)), ap)
+        cuts, n = detect_cuts(greys(src), ap)
+    return cuts, n, ink
+
+
+#: extra work of a shot's first frame, which converges from one point, in frames of its
+#: dots (measured on the benchmark's shots, single-threaded workers: 1.0-1.3 s against
+#: 0.21-0.36 s a later frame)
+FIRST_FRAME_EXTRA = 3.0
+#: work of a frame's pixels (decode, flow, density, drawing) in dots per pixel: 640x360 at
+#: about 29k dots, the pixels are about a tenth of a frame's time
+PIXEL_WORK = 0.015
+
+
+def shot_cost(job: Job, shot: Shot, ink) -> float:
+    """A shot's estimated work, in dot-frames: its frames' dots (ink over one dot's ink,
+    the paper's split/remove rule), its first frame's convergence and its pixels. A frame's
+    time grows with its dots (measured: 9.7-11.1 ms per thousand dots and frame over the
+    benchmark's shots, whose darkness differs 1.6x), so a short dark shot can outweigh a
+    long light one."""
+    sp = job.params[1]
+    d = sp.size if sp.size_model == "constant" else 0.5 * (sp.size_min + sp.size_max)
+    frames = np.asarray(ink[shot.first:shot.end], np.float64)
+    dots = np.full(shot.count, float(sp.points)) if sp.points else frames / (np.pi * d * d / 4.0)
+    pixels = float(job.size[0]) * float(job.size[1])
+    return float(dots.sum() + FIRST_FRAME_EXTRA * dots[0] + PIXEL_WORK * pixels * shot.count)
 
 
 class Superseded(LbganimError):
@@ -258,14 +288,6 @@ def _reporter(name: str):
 # --------------------------------------------------------------------------------------------------
 # the cluster
 # --------------------------------------------------------------------------------------------------
-
-def require_dask():
-    try:
-        import distributed  # noqa: F401
-    except ImportError:
-        raise LbganimError("--workers and --scheduler need Dask, an optional extra: "
-                           "pip install 'lbganim[distributed]'") from None
-
 
 @contextlib.contextmanager
 def connect(*, workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
@@ -376,35 +398,6 @@ def _local_cluster(workers: int):
     return box["cluster"]
 
 
-def prestart_local_workers():
-    """Start the forkserver that a local cluster's workers will be forked from, now: it
-    imports :data:`FORKSERVER_PRELOAD` (about 1.5 s) while this process goes on (importing
-    Dask, planning the render) instead of after. Call it before Dask is imported here.
-    It never sees Ctrl-C (see :func:`_local_cluster`)."""
-    import importlib.util
-    import multiprocessing
-    import multiprocessing.forkserver
-    import os
-    from multiprocessing import resource_tracker
-
-    if importlib.util.find_spec("distributed") is None:
-        require_dask()  # its one-line error
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return
-    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
-    # as Dask's nanny does before it starts a worker process (its pre-spawn-environ):
-    # numpy's libraries read their thread counts when the forkserver imports numpy
-    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ.setdefault(k, "1")
-    # (the resource tracker first: starting it unblocks SIGINT in the calling thread)
-    resource_tracker.ensure_running()
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        multiprocessing.forkserver.ensure_running()
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
 def _start_method() -> dict:
     """Dask's setting for how a local cluster's nannies start their workers: forked from a
     forkserver that has imported :data:`FORKSERVER_PRELOAD` (spawned where there is none)."""
@@ -503,15 +496,17 @@ def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=Fa
         shots = {j.name: [] for j in jobs}
         segments = {j.name: {} for j in jobs}  # (video output, shot's first frame) -> file
         for job in jobs:
-            cuts, n = _scanned(scans[job.name], job)
+            cuts, n, ink = _scanned(scans[job.name], job)
             if n == 0:
                 raise LbganimError(f"{job.input}: the source gave no frames")
             st = stats[job.name]
             shots[job.name] = shots_from_cuts(cuts, n)
             st.shots = len(shots[job.name])
             bar.add_total(n, st.shots)
-            # longest shots first: the render cannot end before the longest one does
-            for s in sorted(shots[job.name], key=lambda s: -s.count):
+            # the most work first (LPT): the render cannot end before the largest shot does,
+            # and the small ones last fill in the workers' ends
+            cost = {s.first: shot_cost(job, s, ink) for s in shots[job.name]}
+            for s in sorted(shots[job.name], key=lambda s: -cost[s.first]):
                 if resume and shot_finished(job, s):
                     segments[job.name].update({(k, s.first): job.finished_segment(k, s)
                                                for k in range(len(job.videos)) if job.segmented(k)})
@@ -519,7 +514,7 @@ def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=Fa
                     st.resumed += s.count
                     bar.shot_done(job.name, s)
                     continue
-                f = client.submit(render_shot, job, s, threads, priority=s.count, retries=retries,
+                f = client.submit(render_shot, job, s, threads, priority=cost[s.first], retries=retries,
                                   pure=False, key=f"lbganim-shot-{job.name}-{s.first}-{token}")
                 kinds[f.key] = (job, s)
                 pending.add(f)

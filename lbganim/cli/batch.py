@@ -73,6 +73,17 @@ def expand(args) -> list[tuple[str, str, list[str], str | None]]:
     return out
 
 
+def prestart(args):
+    """Start a local cluster's forkserver now if ``args`` asks for ``--workers N``: it imports
+    Dask and lbganim (1.5 s) while this process imports the frame loop and opens the input,
+    not after. Call it first (it is idempotent): measured on the 6-shot benchmark clip, the
+    forkserver started 0.9 s into the process when called after the frame loop's imports."""
+    if args.workers is not None and not args.scheduler and 1 <= args.workers <= 1024:
+        from ..forkserver import prestart_local_workers
+
+        prestart_local_workers()  # before Dask is imported here: both import at once
+
+
 def run(args, video) -> int:
     """Run a batch or parallel render; ``video`` is the ``lbganim video`` module."""
     if args.scheduler is not None and not args.scheduler.strip():
@@ -93,12 +104,9 @@ def run(args, video) -> int:
         raise LbganimError("two inputs would write the same output: use {name} in -o / --points-dir")
     parallel = args.workers is not None or bool(args.scheduler)
     if parallel:
-        from ..distributed import require_dask
+        from ..forkserver import require_dask
 
-        if args.workers is not None:
-            from ..distributed import prestart_local_workers
-
-            prestart_local_workers()  # before Dask is imported here: both import at once
+        prestart(args)
         require_dask()  # before any work: a one-line error if the extra is missing
     from . import _common as C
 

@@ -5,7 +5,6 @@ import sys
 
 from .. import params as P
 from ..errors import LbganimError
-from ..mandelbrot.source import zoom_animator, zoom_frames
 from ..params import MandelbrotParams  # noqa: F401 - defined with every group in params
 from . import _common as C
 
@@ -39,6 +38,7 @@ def add_parser(sub):
 
 
 def run(args) -> int:
+    from ..mandelbrot.source import zoom_animator, zoom_frames
     from ..pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 

@@ -83,6 +83,7 @@ def config_text(args, input, fps, groups) -> str:
 
 
 def run(args) -> int:
+    batch.prestart(args)
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source, parse_resize
