@@ -205,6 +205,13 @@ FIRST_FRAME_EXTRA = 3.0
 PIXEL_WORK = 0.015
 
 
+def shot_order(job: Job, shots: list[Shot], ink) -> list[tuple[Shot, float]]:
+    """(shot, :func:`shot_cost`) pairs, the most work first (LPT): a render cannot end
+    before its largest shot does, and the small ones taken last fill in the workers' ends."""
+    costs = [shot_cost(job, s, ink) for s in shots]
+    return sorted(zip(shots, costs), key=lambda sc: -sc[1])
+
+
 def shot_cost(job: Job, shot: Shot, ink) -> float:
     """A shot's estimated work, in dot-frames: its frames' dots (ink over one dot's ink,
     the paper's split/remove rule), its first frame's convergence and its pixels. A frame's
@@ -503,10 +510,7 @@ def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=Fa
             shots[job.name] = shots_from_cuts(cuts, n)
             st.shots = len(shots[job.name])
             bar.add_total(n, st.shots)
-            # the most work first (LPT): the render cannot end before the largest shot does,
-            # and the small ones last fill in the workers' ends
-            cost = {s.first: shot_cost(job, s, ink) for s in shots[job.name]}
-            for s in sorted(shots[job.name], key=lambda s: -cost[s.first]):
+            for s, cost in shot_order(job, shots[job.name], ink):
                 if resume and shot_finished(job, s):
                     segments[job.name].update({(k, s.first): job.finished_segment(k, s)
                                                for k in range(len(job.videos)) if job.segmented(k)})
@@ -514,7 +518,7 @@ def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=Fa
                     st.resumed += s.count
                     bar.shot_done(job.name, s)
                     continue
-                f = client.submit(render_shot, job, s, threads, priority=cost[s.first], retries=retries,
+                f = client.submit(render_shot, job, s, threads, priority=cost, retries=retries,
                                   pure=False, key=f"lbganim-shot-{job.name}-{s.first}-{token}")
                 kinds[f.key] = (job, s)
                 pending.add(f)

@@ -540,3 +540,26 @@ def test_concat_segments_joins_exactly_the_frames_expected(tmp_path):
     assert not concat_segments(segments, out, 13)
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s0.mp4", "s1.mp4"]
+
+
+def test_shots_are_taken_by_their_work_not_their_length():
+    """A short dark shot (many dots a frame) goes before a longer light one; of equally dark
+    shots the longer goes first; a frame's dots are its ink over one dot's ink."""
+    from lbganim.distributed import Job, shot_cost, shot_order
+    from lbganim.params import AnimateParams, DensityParams, RenderParams, StippleParams
+    from lbganim.shots import Shot
+
+    sp = StippleParams(size=2.0)
+    job = Job(name="a", input="a.mp4", start=0, frames=None, resize=None, fps=FPS, size=(W, H), outputs=(),
+              points_dir="p", keep_points=False, work="w", config_text="",
+              params=(AnimateParams(), sp, DensityParams(), RenderParams()))
+    dot = np.pi  # ink of a 2 px dot
+    dark, light = 400 * dot, 100 * dot  # 400 and 100 dots a frame
+    ink = [light] * 10 + [dark] * 5 + [light] * 6
+    long_light, short_dark, shorter_light = Shot(0, 10), Shot(10, 5), Shot(15, 6)
+    order = [s for s, _ in shot_order(job, [long_light, short_dark, shorter_light], ink)]
+    assert order == [short_dark, long_light, shorter_light]
+    # more dots, more work; the first frame's convergence counts extra
+    assert shot_cost(job, short_dark, ink) > 4 * 5 * 100
+    one = shot_cost(job, Shot(0, 1), ink)
+    assert shot_cost(job, Shot(0, 2), ink) - one < one
