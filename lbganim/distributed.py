@@ -8,9 +8,10 @@ seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
    input once and run the cut detector, the same one the sequential frame loop runs
    online, giving the shot list;
 2. **render_shot** (one task per shot, the most work first: :func:`shot_cost`): open the
-   input at the shot's first frame and run the ordinary frame loop (:func:`lbganim.pipeline.render_animation`) over
-   the shot. It writes the points files and PNG/SVG frames under their final names, exactly
-   what a sequential run writes, and one video segment per video output;
+   input at the shot's first frame and run the ordinary frame loop
+   (:func:`lbganim.pipeline.render_animation`) over the shot. It writes the points files
+   and PNG/SVG frames under their final names, exactly what a sequential run writes, and
+   one video segment per video output;
 3. **assemble** (here, in the calling process): join the segments of each video output
    in order with ffmpeg's concat demuxer without re-encoding (every segment is H.264 from
    the same encoder settings and starts with a key frame); where that is not possible (a
