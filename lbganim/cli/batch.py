@@ -15,6 +15,9 @@ from pathlib import Path
 
 from ..errors import LbganimError
 
+#: the most local worker processes --workers starts
+MAX_WORKERS = 1024
+
 
 def add_args(p):
     g = p.add_argument_group(
@@ -78,7 +81,7 @@ def prestart(args):
     Dask and lbganim (1.5 s) while this process imports the frame loop and opens the input,
     not after. Call it first (it is idempotent): measured on the 6-shot benchmark clip, the
     forkserver started 0.9 s into the process when called after the frame loop's imports."""
-    if args.workers is not None and not args.scheduler and 1 <= args.workers <= 1024:
+    if args.workers is not None and not args.scheduler and 1 <= args.workers <= MAX_WORKERS:
         from ..forkserver import prestart_local_workers
 
         prestart_local_workers()  # before Dask is imported here: both import at once
@@ -90,8 +93,8 @@ def run(args, video) -> int:
         raise LbganimError("--scheduler needs an address such as tcp://host:8786 (got an empty one)")
     if args.workers is not None and args.scheduler:
         raise LbganimError("give --workers N or --scheduler ADDRESS, not both")
-    if args.workers is not None and not 1 <= args.workers <= 1024:
-        raise LbganimError(f"--workers must be in 1..1024 (got {args.workers})")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise LbganimError(f"--workers must be in 1..{MAX_WORKERS} (got {args.workers})")
     if not 1 <= args.worker_threads <= 256:
         raise LbganimError(f"--worker-threads must be in 1..256 (got {args.worker_threads})")
     if not 0 < args.connect_timeout <= 3600:
