@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import LbganimError
-from .image import read_image, to_grey  # noqa: F401 - the one reader and grey, re-exported
+from .io.image import read_image, to_grey  # noqa: F401 - the one reader and grey, re-exported
 from .limits import STIPPLE_BYTES_PER_PIXEL
 from .params import DensityParams
 
@@ -70,12 +70,12 @@ def frame_density(frame, params: DensityParams = DensityParams(), table=None):
     """(darkness float32 (H, W), grey uint8 (H, W)) of an animation frame.
 
     uint8 RGB frames (the frame sources' contract) take the fast path: the 8-bit grey of
-    :func:`lbganim.image.grey_u8` indexes ``table`` (:func:`darkness_table`, built when
+    :func:`lbganim.io.image.grey_u8` indexes ``table`` (:func:`darkness_table`, built when
     not given). Other arrays go through :func:`to_grey`.
     """
     a = np.asarray(frame)
     if a.dtype == np.uint8 and a.ndim == 3 and a.shape[2] == 3:
-        from .image import grey_u8
+        from .io.image import grey_u8
 
         g = grey_u8(a)
         lut = darkness_table(params) if table is None else table

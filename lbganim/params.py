@@ -258,7 +258,7 @@ class AnimateParams(ParamGroup):
     flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
     scene_cut: float = option(0.04, gt=0.0, hi=1.0,
                               help="cut score (0..1: mean grey change that motion of a thumbnail pixel "
-                                   "cannot explain, see lbganim.shots) that marks a scene cut")
+                                   "cannot explain, see lbganim.video.shots) that marks a scene cut")
     scene_cut_ratio: float = option(4.0, gt=1.0, hi=1000.0,
                                     help="... and how many times the recent median it must exceed")
 

@@ -243,7 +243,7 @@ def test_analyze_without_matplotlib_still_writes_numbers(tmp_path, monkeypatch, 
     from lbganim.cli import main
 
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
-    monkeypatch.delitem(sys.modules, "lbganim.plots", raising=False)
+    monkeypatch.delitem(sys.modules, "lbganim.evaluation.plots", raising=False)
     import lbganim
 
     monkeypatch.delattr(lbganim, "plots", raising=False)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 
-from lbganim.animate import AnimateParams, Animator, FrameResult, compensated_difference
+from lbganim.video.animate import AnimateParams, Animator, FrameResult, compensated_difference
 from lbganim.density import darkness
 from lbganim.errors import LbganimError
 from lbganim.flow import FlowProvider, inside, make_flow

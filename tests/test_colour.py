@@ -189,7 +189,7 @@ def test_colour_video_layers_share_one_flow_and_follow_it(rng):
     inks, and every ink's surviving dots move with it."""
     import cv2
 
-    from lbganim.animate import AnimateParams
+    from lbganim.video.animate import AnimateParams
     from lbganim.flow import FlowProvider
 
     class Slide(FlowProvider):

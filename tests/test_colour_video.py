@@ -115,7 +115,7 @@ def test_points_files_carry_the_ink_arrays(render):
 def test_outputs_show_the_colour_rendering(render):
     import imageio.v3 as iio
 
-    from lbganim.distributed import count_frames
+    from lbganim.video.distributed import count_frames
 
     assert count_frames(render / "v.mp4") == N
     video = iio.imread(render / "v.mp4", index=N - 1)
@@ -202,10 +202,10 @@ def test_gamut_warning_for_a_hopeless_palette_only(clip, tmp_path, capsys):
 def test_colour_animator_ids_stay_apart_across_inks_and_shots():
     """Ink k's ids are its animator's plus k * span: no two inks share an id in any shot,
     and a frame index whose ids would not fit is refused."""
-    from lbganim.animate import AnimateParams
+    from lbganim.video.animate import AnimateParams
     from lbganim.errors import LbganimError
     from lbganim.params import DensityParams, StippleParams
-    from lbganim.shots import SHOT_STRIDE
+    from lbganim.video.shots import SHOT_STRIDE
 
     ca = C.ColourAnimator(C.ColourParams(colors="cmyk"), StippleParams(size=3.0), DensityParams(),
                           AnimateParams(), flow=None)

@@ -43,13 +43,13 @@ def test_every_preset_reads_from_plain_python():
 
     code = ("import sys; from lbganim import params as P; "
             "[P.read_toml(p) for p in sys.argv[1:]]; "
-            "assert 'lbganim.animate' not in sys.modules and 'lbganim.cli' not in sys.modules")
+            "assert 'lbganim.video.animate' not in sys.modules and 'lbganim.cli' not in sys.modules")
     r = subprocess.run([sys.executable, "-c", code, *map(str, CONFIGS)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
 
 def test_groups_importable_from_their_old_homes():
-    from lbganim.animate import AnimateParams
+    from lbganim.video.animate import AnimateParams
     from lbganim.cli.mandelbrot import MandelbrotParams
 
     assert AnimateParams is P.AnimateParams and MandelbrotParams is P.MandelbrotParams

@@ -1,4 +1,4 @@
-"""Shot-parallel rendering on Dask (lbganim.distributed) through ``lbganim video``.
+"""Shot-parallel rendering on Dask (lbganim.video.distributed) through ``lbganim video``.
 
 The inputs are tiny H.264 clips generated here, each shot an unrelated moving texture (hard
 cuts). Every parallel render is compared with a sequential render of the same input: the points
@@ -155,7 +155,7 @@ def test_local_workers_run_like_a_plain_process():
     """--workers' processes: no MALLOC_TRIM_THRESHOLD_ (Dask's nanny sets it; with it every
     frame-sized array is a fresh mmap, 1.6x the CPU time), no 10 ms stack sampler, and
     SIGINT blocked (Ctrl-C is the command's to handle)."""
-    from lbganim.distributed import connect
+    from lbganim.video.distributed import connect
 
     with connect(workers=1) as client:
         assert list(client.run(_worker_settings).values()) == [(None, False, True)]
@@ -167,7 +167,7 @@ def test_prestarted_workers_run_like_a_plain_process():
     since a process has one forkserver."""
     import inspect
 
-    code = ("from lbganim.distributed import prestart_local_workers, connect\n"
+    code = ("from lbganim.video.distributed import prestart_local_workers, connect\n"
             "import os, sys\n"
             + inspect.getsource(_worker_settings) +
             "prestart_local_workers()\n"
@@ -240,7 +240,7 @@ def test_scheduler_equals_sequential_and_resume(inputs, reference, cluster, tmp_
     assert_render_equal(reference, out, pts, "a", n)
     from distributed import Client
 
-    from lbganim.distributed import PROGRESS_TOPIC
+    from lbganim.video.distributed import PROGRESS_TOPIC
 
     with Client(address, timeout=30, set_as_default=False) as c:  # the progress the workers reported
         assert {tuple(msg) for _, msg in c.get_events(PROGRESS_TOPIC)} >= {("a", k) for k in range(n)}
@@ -267,8 +267,8 @@ def test_stale_shot_task_writes_nothing_after_its_render(inputs, reference, clus
     """Dask may run a shot twice at once (it re-runs the shot of a worker it took for lost):
     a run still going when its render has ended must not write, e.g. over frames deleted
     to render them again with --resume (the resume then found them rewritten)."""
-    import lbganim.distributed as D
-    from lbganim.shots import Shot
+    import lbganim.video.distributed as D
+    from lbganim.video.shots import Shot
 
     address, _ = cluster
     seen = []
@@ -521,7 +521,7 @@ def test_batch_frames_never_feed_a_later_folder_input(tmp_path, capsys):
 def test_concat_segments_joins_exactly_the_frames_expected(tmp_path):
     """Segments joined without re-encoding give the sum of their frames; an expected count
     the join does not give is refused and the output left untouched."""
-    from lbganim.distributed import concat_segments, count_frames
+    from lbganim.video.distributed import concat_segments, count_frames
 
     segments = []
     for k, n in enumerate((5, 7)):
@@ -545,9 +545,9 @@ def test_concat_segments_joins_exactly_the_frames_expected(tmp_path):
 def test_shots_are_taken_by_their_work_not_their_length():
     """A short dark shot (many dots a frame) goes before a longer light one; of equally dark
     shots the longer goes first; a frame's dots are its ink over one dot's ink."""
-    from lbganim.distributed import Job, shot_cost, shot_order
+    from lbganim.video.distributed import Job, shot_cost, shot_order
     from lbganim.params import AnimateParams, DensityParams, RenderParams, StippleParams
-    from lbganim.shots import Shot
+    from lbganim.video.shots import Shot
 
     sp = StippleParams(size=2.0)
     job = Job(name="a", input="a.mp4", start=0, frames=None, resize=None, fps=FPS, size=(W, H), outputs=(),

@@ -4,7 +4,7 @@ test_render.py)."""
 import numpy as np
 import pytest
 
-from lbganim.animate import AnimateParams
+from lbganim.video.animate import AnimateParams
 from lbganim.kernels import frame as F
 
 from test_video_tone import half_moving_clip, ratio_to_still, rho_of, run

@@ -1,4 +1,4 @@
-"""The one reader (lbganim.image): orientation, CMYK, depth, palette, alpha, and the same
+"""The one reader (lbganim.io.image): orientation, CMYK, depth, palette, alpha, and the same
 picture for ``lbganim image`` and ``lbganim video``."""
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from PIL import Image
 from lbganim import density as D
 from lbganim.cli import main
 from lbganim.errors import LbganimError
-from lbganim.image import LUMA, grey_u8, read_header, read_image, to_grey, to_rgb_u8
+from lbganim.io.image import LUMA, grey_u8, read_header, read_image, to_grey, to_rgb_u8
 from lbganim.io.frames import open_source
 from lbganim.io.points import load_points
 
@@ -110,7 +110,7 @@ def test_sample_ships_inside_the_package():
     from pathlib import Path
 
     import lbganim
-    from lbganim.image import sample
+    from lbganim.io.image import sample
 
     p = sample()
     assert p.parent == Path(lbganim.__file__).parent / "samples" and read_image(p).shape == (600, 512, 3)

@@ -531,7 +531,7 @@ def test_background_sink_with_mp4(tmp_path):
 def test_one_pattern_parser_for_the_cli_and_the_sink(tmp_path):
     """The video command's sequence outputs and open_sink name frames alike."""
     from lbganim.io.patterns import FramePattern
-    from lbganim.pipeline import parse_outputs
+    from lbganim.video.pipeline import parse_outputs
 
     for pattern, name7 in (("a/f_%06d.png", "f_000007.png"), ("a/{frame:04d}.png", "0007.png"),
                            ("a/100%%_%d.png", "100%_7.png"), ("a/x{y}_%03d.png", "x{y}_007.png"),

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lbganim import plotter as PL
-from lbganim import tour as T
+from lbganim.plotter import tour as T
 from lbganim.errors import LbganimError
 from naive import knn_bruteforce
 

@@ -1,5 +1,5 @@
-"""Work done ahead of the stippler (lbganim.animate.prepare_frames, on the prefetch thread of
-lbganim.pipeline.render_animation) gives the same frames as the same work done in turn."""
+"""Work done ahead of the stippler (lbganim.video.animate.prepare_frames, on the prefetch thread of
+lbganim.video.pipeline.render_animation) gives the same frames as the same work done in turn."""
 from __future__ import annotations
 
 import dataclasses
@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lbganim.active import ActiveGrid
-from lbganim.animate import AnimateParams, Animator, Motion, prepare_frames
+from lbganim.video.active import ActiveGrid
+from lbganim.video.animate import AnimateParams, Animator, Motion, prepare_frames
 from lbganim.flow import make_flow
 from lbganim.io.points import load_points
-from lbganim.pipeline import POINTS_NAME, render_animation
+from lbganim.video.pipeline import POINTS_NAME, render_animation
 
 from test_animate import DP, SP, H, W, make_clip, translate
 

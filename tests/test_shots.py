@@ -1,7 +1,7 @@
-"""Shots (lbganim.shots): the cut detector, and that a shot renders the same on its own.
+"""Shots (lbganim.video.shots): the cut detector, and that a shot renders the same on its own.
 
 The detector must be causal, so the sequential frame loop (online) and a pre-pass over the
-input (lbganim.distributed) find the same cuts; and a shot's ids and randomness must come from
+input (lbganim.video.distributed) find the same cuts; and a shot's ids and randomness must come from
 the seed and its first frame, so a shot rendered without the frames before it gives exactly
 the frames the sequential loop gives.
 """
@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lbganim.animate import AnimateParams, Animator
+from lbganim.video.animate import AnimateParams, Animator
 from lbganim.errors import LbganimError
 from lbganim.flow import make_flow
 from lbganim.params import DensityParams, StippleParams
-from lbganim.shots import (SHOT_STRIDE, THUMB_WIDTH, CutDetector, cut_score, detect_cuts, shots_from_cuts,
+from lbganim.video.shots import (SHOT_STRIDE, THUMB_WIDTH, CutDetector, cut_score, detect_cuts, shots_from_cuts,
                            thumbnail)
 
 from naive import cut_score_reference
@@ -71,7 +71,7 @@ def test_hard_cuts_found_and_ratio_rule(monkeypatch):
     # the ratio rule on given scores: scores of 0.02 build the shot's median; 0.05 passes the
     # threshold (0.04) but not 4x the median; 0.3 does, and the history restarts after it
     scores = iter([0.02, 0.02, 0.02, 0.02, 0.05, 0.3, 0.05])
-    monkeypatch.setattr("lbganim.shots.cut_score", lambda a, b: next(scores))
+    monkeypatch.setattr("lbganim.video.shots.cut_score", lambda a, b: next(scores))
     det = CutDetector.from_params(AP)
     flat = np.full((48, 64), 128, np.uint8)
     out = [det.update(flat) for _ in range(8)]

@@ -258,7 +258,7 @@ def test_image_directory_natural_order_and_start_frames(bar_dir, tmp_path, capsy
 # --------------------------------------------------------------------------------------------------
 
 def test_interrupt_then_resume_equals_uninterrupted(render, clip, tmp_path, capsys, monkeypatch):
-    from lbganim.animate import Animator
+    from lbganim.video.animate import Animator
 
     k = 3
     b = tmp_path / "B"
@@ -302,7 +302,7 @@ def test_print_summary_follows_redirected_stdout():
     import contextlib
     import io
 
-    from lbganim.pipeline import RenderStats, print_summary
+    from lbganim.video.pipeline import RenderStats, print_summary
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
@@ -415,10 +415,10 @@ def test_metrics_of_the_coherent_render(render, clip, tmp_path, capsys):
 
 def zoom_render(points_dir, s, n=6, fresh=False):
     """Points files of an analytic zoom (ZoomFlow, densities handed in) via render_animation."""
-    from lbganim.animate import AnimateParams, Animator
+    from lbganim.video.animate import AnimateParams, Animator
     from lbganim.flow.analytic import ZoomFlow
     from lbganim.params import DensityParams, StippleParams
-    from lbganim.pipeline import render_animation
+    from lbganim.video.pipeline import render_animation
 
     c = np.array([W / 2, H / 2])
     gx, gy = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)

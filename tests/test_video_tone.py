@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from lbganim import stipple_image
-from lbganim.active import ActiveGrid
-from lbganim.animate import AnimateParams, Animator
+from lbganim.video.active import ActiveGrid
+from lbganim.video.animate import AnimateParams, Animator
 from lbganim.density import darkness
 from lbganim.flow import FlowProvider, make_flow
 from lbganim.kernels import lbg as KL
@@ -24,7 +24,7 @@ from lbganim.kernels.voronoi import MAX_NEIGHBOURS, cell_stats_cached
 from lbganim.metrics import coherence as M
 from lbganim.params import DensityParams, StippleParams
 from lbganim.stipple import Stippler
-from lbganim.tone import regional_ratio
+from lbganim.video.tone import regional_ratio
 
 from conftest import smooth_noise
 
@@ -249,10 +249,10 @@ def test_grid_marks_changes_since_last_worked_on():
 
 
 def test_flow_kept_only_where_the_frames_show_motion(rng):
-    """lbganim.motion: noise flow over a still picture is dropped; a moving disc keeps its
+    """lbganim.video.motion: noise flow over a still picture is dropped; a moving disc keeps its
     flow (and a rim of ``grow`` px); a smooth pan below the noise keeps it where the flow
     explains the change."""
-    from lbganim.motion import supported_flow
+    from lbganim.video.motion import supported_flow
 
     w, h = 96, 72
     pic = smooth(9, h=h, w=w, lo=0.6, hi=0.9)

@@ -152,7 +152,7 @@ def _cluster_start(workers: int) -> float:
     import sys
 
     code = ("import time; t0 = time.perf_counter()\n"
-            "from lbganim.distributed import connect, prestart_local_workers\n"
+            "from lbganim.video.distributed import connect, prestart_local_workers\n"
             "prestart_local_workers()\n"
             f"with connect(workers={workers}) as client:\n"
             f"    client.wait_for_workers({workers})\n"

@@ -53,8 +53,8 @@ def vpype_linesort(xy):
 
 
 def bench_order(sizes=(20_000, 200_000), quick=False):
-    from .. import tour
-    from ..plotter import pen_order
+    from ..plotter import tour
+    from ..plotter.svg import pen_order
 
     base = stipple_points(20_000 if not quick else 5_000)
     tour.order(base[:200])  # compile
@@ -96,7 +96,7 @@ def bench_colour(size: int = 512, dot: float = 2.5):
 
 
 def bench_colour_video(w: int = 320, h: int = 180, frames: int = 12, dot: float = 2.5):
-    """CMYK video through :func:`lbganim.pipeline.render_animation` (an MP4 in a temporary
+    """CMYK video through :func:`lbganim.video.pipeline.render_animation` (an MP4 in a temporary
     folder): a procedural colour picture panning 2 px a frame; the whole loop, frame 0 included."""
     import tempfile
     from pathlib import Path
@@ -104,7 +104,7 @@ def bench_colour_video(w: int = 320, h: int = 180, frames: int = 12, dot: float 
     from .. import colour as C
     from ..flow import make_flow
     from ..params import AnimateParams, DensityParams, StippleParams
-    from ..pipeline import Output, render_animation
+    from ..video.pipeline import Output, render_animation
 
     y, x = np.mgrid[0:h, 0:w] / h
 

@@ -51,7 +51,7 @@ def sample_density(width: int, height: int) -> np.ndarray:
     import cv2
 
     from .. import density as D
-    from ..image import sample
+    from ..io.image import sample
 
     g = D.to_grey(D.read_image(sample()))
     h, w = g.shape
@@ -281,7 +281,7 @@ def large_photo(path) -> None:
     import cv2
 
     from .. import density as D
-    from ..image import sample
+    from ..io.image import sample
     from ..io.sinks import write_png
 
     g = D.to_grey(D.read_image(sample()))

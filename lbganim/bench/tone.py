@@ -1,7 +1,7 @@
 """Tone of a stippled animation against stills of the same frames (``python -m lbganim.bench.tone``).
 
 For a clip (a video file, or the Mandelbrot zoom) every frame is stippled by the
-:class:`~lbganim.animate.Animator` as ``lbganim video`` / ``lbganim mandelbrot`` does, and
+:class:`~lbganim.video.animate.Animator` as ``lbganim video`` / ``lbganim mandelbrot`` does, and
 every ``--every``-th frame is also stippled as a still image (:func:`lbganim.stipple_image`
 on that frame's darkness, same parameters and seed). Printed per sampled frame:
 
@@ -53,13 +53,13 @@ def _still(rho, sp, cache, index):
 
 def measure(frames, animator, *, every=5, stills=True, out=sys.stdout, png_dir=None, moved=None,
             cache=None):
-    """Run ``frames`` ((index, frame) pairs as for :func:`lbganim.animate.prepare_frames`)
+    """Run ``frames`` ((index, frame) pairs as for :func:`lbganim.video.animate.prepare_frames`)
     through ``animator``; print a row every ``every`` frames; return the rows (dicts).
 
     ``moved(xy, index)`` moves frame index-1's dots to frame index for analytic flows
     (survival); otherwise the estimated flow is used.
     """
-    from ..animate import prepare_frames
+    from ..video.animate import prepare_frames
     from ..metrics import coherence as M
 
     rows, prev, prev_rho = [], None, None
@@ -147,7 +147,7 @@ def measure_colour(frames, animator, *, every=10, out=sys.stdout, png_dir=None):
             import imageio.v3 as iio
 
             Path(png_dir).mkdir(parents=True, exist_ok=True)
-            from ..image import to_rgb_u8
+            from ..io.image import to_rgb_u8
 
             pics = [to_rgb_u8(frame), C.render(video.layers, video.inks), C.render(still.layers, still.inks)]
             iio.imwrite(Path(png_dir) / f"{index:06d}.png", np.concatenate(pics, axis=1))
@@ -190,7 +190,7 @@ def summary(rows, out=sys.stdout):
 
 def main(argv=None):
     from .. import params as P
-    from ..animate import AnimateParams, Animator
+    from ..video.animate import AnimateParams, Animator
 
     ap_ = argparse.ArgumentParser(prog="python -m lbganim.bench.tone", description=__doc__,
                                   formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -5,7 +5,7 @@ Three clips are generated first and not timed, over a large synthetic "photograp
 motion), 1280x720 with a fixed camera and a few dark discs walking across, and 1920x1080
 panned and zoomed. Each is stippled twice:
 
-* in this process through :func:`lbganim.pipeline.render_animation`, as ``lbganim video``
+* in this process through :func:`lbganim.video.pipeline.render_animation`, as ``lbganim video``
   does it (decode, density, DIS fast flow, advection, LBG iterations, rendering, H.264),
   with the time of every stage per frame (frame 0, a full convergence from one point, is
   reported apart) and the share of cells recomputed per frame (``FrameResult.recomputed``:
@@ -34,7 +34,7 @@ import numpy as np
 DOTS = 20_000
 #: "decode" is the main loop's wait for the next prepared frame; "density", "flow" and
 #: "motion" (the flow kept where the frames show motion, the active grid's coarse maps:
-#: lbganim.animate.Motion) run on the prefetch thread, beside the stippler
+#: lbganim.video.animate.Motion) run on the prefetch thread, beside the stippler
 STAGES = ("decode", "density", "flow", "motion", "advect", "stipple", "render+encode")
 
 
@@ -110,7 +110,7 @@ def _timed_source(source, log: list):
 
 
 def _recording_animator(*args):
-    from ..animate import Animator
+    from ..video.animate import Animator
 
     class Recording(Animator):
         def __init__(self, *a):
@@ -127,11 +127,11 @@ def _recording_animator(*args):
 
 def stipple_clip(clip: Path, out: Path, dot: float, frames: int | None = None) -> dict:
     """Render ``clip`` to ``out`` (H.264) through render_animation; per-frame timings."""
-    from ..animate import AnimateParams
+    from ..video.animate import AnimateParams
     from ..flow import make_flow
     from ..io.frames import open_source
     from ..params import DensityParams, RenderParams, StippleParams
-    from ..pipeline import parse_outputs, render_animation
+    from ..video.pipeline import parse_outputs, render_animation
 
     ap = AnimateParams(flow="dis-fast", frame_iterations=4)
     sp, dp, rp = StippleParams(size=dot), DensityParams(), RenderParams()

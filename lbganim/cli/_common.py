@@ -147,7 +147,7 @@ def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, wha
     ``layers`` how many inks are stippled (each its own stippler and animation state).
     """
     from ..limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL, check_dots, check_memory
-    from ..pipeline import POINTS_NAME
+    from ..video.pipeline import POINTS_NAME
 
     n = 100_000 if n_frames is None else int(n_frames) + 16  # a video's count is an estimate
     inputs = [i for i in inputs if i]

@@ -76,7 +76,7 @@ def run(args) -> int:
         note = "--no-plots"
     else:
         try:
-            from .. import plots as PL
+            from ..evaluation import plots as PL
         except ImportError as e:  # matplotlib is the optional extra 'plots'
             note = f"matplotlib is not installed ({e}); pip install 'lbganim[plots]'"
         else:

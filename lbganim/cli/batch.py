@@ -1,5 +1,5 @@
 """``lbganim video`` with several inputs, ``--workers`` or ``--scheduler``: batches and
-shot-parallel rendering (:mod:`lbganim.distributed`).
+shot-parallel rendering (:mod:`lbganim.video.distributed`).
 
 Output names: ``{name}`` in ``-o`` or ``--points-dir`` stands for the input's file name
 without extension. With several inputs an ``-o DIR/`` means ``DIR/{name}.mp4`` and
@@ -82,7 +82,7 @@ def prestart(args):
     not after. Call it first (it is idempotent): measured on the 6-shot benchmark clip, the
     forkserver started 0.9 s into the process when called after the frame loop's imports."""
     if args.workers is not None and not args.scheduler and 1 <= args.workers <= MAX_WORKERS:
-        from ..forkserver import prestart_local_workers
+        from ..video.forkserver import prestart_local_workers
 
         prestart_local_workers()  # before Dask is imported here: both import at once
 
@@ -107,7 +107,7 @@ def run(args, video) -> int:
         raise LbganimError("two inputs would write the same output: use {name} in -o / --points-dir")
     parallel = args.workers is not None or bool(args.scheduler)
     if parallel:
-        from ..forkserver import require_dask
+        from ..video.forkserver import require_dask
 
         prestart(args)
         require_dask()  # before any work: a one-line error if the extra is missing
@@ -125,7 +125,7 @@ def run(args, video) -> int:
     if not parallel:
         return _sequential(args, plan, video)
     jobs = [_job(args, **pl) for pl in planned]
-    from ..distributed import background_scans, connect, render_jobs
+    from ..video.distributed import background_scans, connect, render_jobs
 
     quiet = args.quiet
     t0 = time.perf_counter()
@@ -201,7 +201,7 @@ def _plan(args, video, inp, name, outs, pdir) -> dict:
     """Open the input (errors before any work): what :func:`_job` needs and what the
     checks before any work compare (the input's files, the other files the run reads)."""
     from ..io.frames import open_source
-    from ..pipeline import parse_outputs
+    from ..video.pipeline import parse_outputs
     from ..io.frames import parse_resize
 
     outputs = parse_outputs(outs)
@@ -218,7 +218,7 @@ def _plan(args, video, inp, name, outs, pdir) -> dict:
 
 def _job(args, *, video, input, name, outputs, pdir, groups, resize, fps, size, **_):
     """Prepare an input's points folder like a sequential render does, write its configs."""
-    from ..distributed import Job
+    from ..video.distributed import Job
     from ..io.atomic import write_text
 
     inp = input

@@ -9,7 +9,7 @@ from .. import density as D
 from .. import params as P
 from ..colour import ColourParams
 from ..errors import LbganimError
-from ..plotter import PlotterParams
+from ..plotter.svg import PlotterParams
 from . import _common as C
 
 OUTPUTS = {".png": "anti-aliased black dots on white", ".svg": "one circle per dot",
@@ -50,7 +50,7 @@ def run(args) -> int:
         C.check_writable(config_out)
     C.refuse_overwrite(args.output + [config_out], [args.input, sp.size_map, args.config])
     if pp.plotter:
-        from ..plotter import parse_page
+        from ..plotter.svg import parse_page
 
         parse_page(pp.page)
     # the decode, the stippler's tables and a PNG at --scale, estimated from the header
@@ -62,7 +62,7 @@ def run(args) -> int:
         return _run_colour(args, sp, dp, rp, cp, pp, work_per_pixel=work)
     grey = D.to_grey(D.read_image(args.input, work_per_pixel=work))
     if pp.plotter:
-        from ..plotter import fit
+        from ..plotter.svg import fit
 
         fit(grey.shape[1], grey.shape[0], pp)  # page, margin and pen checked before any work
     if np.all(grey >= 1.0 - 1e-6) and not dp.invert:
@@ -105,7 +105,7 @@ def write_outputs(res, outputs, rp: P.RenderParams, source="", *, plotter=None, 
                          dot_scale=rp.dot_scale)
             write_png(out, img)
         elif ext == ".svg" and plotter is not None and plotter.plotter:
-            from ..plotter import PenLayer, plot
+            from ..plotter.svg import PenLayer, plot
 
             pl = plot([PenLayer(res.xy, res.diameter)], res.width, res.height, plotter,
                       dot_scale=rp.dot_scale, title=f"lbganim stipple of {Path(str(source)).name}")
@@ -148,7 +148,7 @@ def _progress(args, sp):
 def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int:
     """``lbganim image`` with colour inks: all outputs of every ink."""
     from ..colour import gamut_warning, render, save_points, stipple_colour, svg
-    from ..image import to_rgb
+    from ..io.image import to_rgb
     from ..io.atomic import write_text
     from ..io.sinks import write_png
     from ..warmup import warmup
@@ -156,7 +156,7 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
     img = D.read_image(args.input, work_per_pixel=3 * work_per_pixel)  # three or four inks
     rgb = to_rgb(img)
     if pp.plotter:
-        from ..plotter import fit
+        from ..plotter.svg import fit
 
         fit(rgb.shape[1], rgb.shape[0], pp)
     msg = gamut_warning(rgb, cp)
@@ -172,7 +172,7 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
         if ext == ".png":
             write_png(out, render(res.layers, res.inks, scale=rp.scale, dot_scale=rp.dot_scale))
         elif ext == ".svg" and pp.plotter:
-            from ..plotter import PenLayer, plot
+            from ..plotter.svg import PenLayer, plot
 
             pl = plot([PenLayer(r.xy, r.diameter, c, n) for r, c, n in zip(res.layers, res.colours, res.names)],
                       res.layers[0].width, res.layers[0].height, pp, dot_scale=rp.dot_scale,

@@ -39,7 +39,7 @@ def add_parser(sub):
 
 def run(args) -> int:
     from ..mandelbrot.source import zoom_animator, zoom_frames
-    from ..pipeline import parse_outputs, print_summary, render_animation
+    from ..video.pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
     outputs = parse_outputs(args.output)

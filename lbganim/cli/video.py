@@ -87,7 +87,7 @@ def run(args) -> int:
     from ..io.ffmpeg import check_fps
     from ..flow import make_flow
     from ..io.frames import open_source, parse_resize
-    from ..pipeline import make_animator, parse_outputs, print_summary, render_animation
+    from ..video.pipeline import make_animator, parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
     outputs = parse_outputs(args.output)

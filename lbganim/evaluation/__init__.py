@@ -1,6 +1,6 @@
 """The paper's evaluation (Deussen et al. 2017, sections 3.3-3.5, Figs. 4-7 and 9), as computations.
 
-Everything here is importable without matplotlib (the plots live in :mod:`lbganim.plots`)
+Everything here is importable without matplotlib (the plots live in :mod:`lbganim.evaluation.plots`)
 and reproducible from one seed: every random draw comes from a generator seeded with
 ``(seed, section, run)``. :func:`run_analysis` runs all sections and returns an
 :class:`Analysis` (``results``: plain JSON-able numbers; ``arrays``: the curves and point

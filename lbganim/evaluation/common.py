@@ -134,7 +134,7 @@ def sample_density(width: int) -> tuple[np.ndarray, str]:
     import cv2
 
     from .. import density as D
-    from ..image import sample
+    from ..io.image import sample
 
     g = D.to_grey(D.read_image(sample()))
     name = "samples/hopper.jpg"

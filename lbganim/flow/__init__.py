@@ -66,7 +66,7 @@ def _check_frames(prev, next_, who):
         if img.ndim != 2 or img.dtype != np.uint8:
             raise LbganimError(
                 f"{who}: {label} frame must be 2-D uint8 (H, W) grey, got {img.dtype} {img.shape}"
-                " (use lbganim.image.grey_u8)"
+                " (use lbganim.io.image.grey_u8)"
             )
         if img.shape[0] < 1 or img.shape[1] < 1:
             raise LbganimError(f"{who}: {label} frame is empty {img.shape}")

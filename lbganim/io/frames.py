@@ -11,7 +11,7 @@ Everything that reads pictures for an animation goes through :func:`open_source`
 ...         print(src.warning)
 
 Every frame is a fresh, writable, C-contiguous ``uint8`` array of shape ``(H, W, 3)`` in RGB order that
-the caller owns. Conversion happens here, at the boundary (:func:`lbganim.image.to_rgb_u8`): grey is
+the caller owns. Conversion happens here, at the boundary (:func:`lbganim.io.image.to_rgb_u8`): grey is
 replicated, RGBA / grey+alpha is composited over white, 16-bit and other integer types are scaled to 8
 bits, floats are taken as [0, 1] and scaled (NaN or inf is an error).
 
@@ -23,7 +23,7 @@ Readers
   ``frames`` with ``-frames:v`` so ffmpeg stops early. Every decoded frame is delivered exactly once
   (``-fps_mode passthrough``: no duplication or dropping for variable-frame-rate files).
 * Animated GIFs stream through Pillow (transparent pixels become white).
-* Images (``.png .jpg .jpeg .tif .tiff .bmp .webp``) decode through :mod:`lbganim.image`, the reader
+* Images (``.png .jpg .jpeg .tif .tiff .bmp .webp``) decode through :mod:`lbganim.io.image`, the reader
   ``lbganim image`` uses too (EXIF orientation, CMYK, 16-bit and float kept until conversion).
 """
 from __future__ import annotations
@@ -42,10 +42,10 @@ from typing import Iterator
 import cv2
 import numpy as np
 
-from lbganim import image as _image
+from lbganim.io import image as _image
 from lbganim.errors import LbganimError
 from lbganim.io.ffmpeg import check_fps, ffmpeg_exe, ffmpeg_is_modern, file_arg
-from lbganim.image import to_rgb_u8
+from lbganim.io.image import to_rgb_u8
 from lbganim.limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL
 
 _FRAME_WORK = STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL
@@ -101,8 +101,8 @@ def natural_sort_key(text: str):
 
 
 def read_image(path) -> np.ndarray:
-    """Read one image file as a ``uint8`` (H, W, 3) RGB frame: :func:`lbganim.image.read_image`
-    (EXIF orientation, CMYK, 16-bit, float, alpha) then :func:`lbganim.image.to_rgb_u8`."""
+    """Read one image file as a ``uint8`` (H, W, 3) RGB frame: :func:`lbganim.io.image.read_image`
+    (EXIF orientation, CMYK, 16-bit, float, alpha) then :func:`lbganim.io.image.to_rgb_u8`."""
     return to_rgb_u8(_image.read_image(path, work_per_pixel=_FRAME_WORK))
 
 

@@ -79,7 +79,7 @@ def slots(ids0, ids1):
 
 @jit
 def unsettled(xy0, ids0, xy1, ids1, threshold):
-    """Where a frame's iterations changed something (see ``lbganim.animate._unsettled``):
+    """Where a frame's iterations changed something (see ``lbganim.video.animate._unsettled``):
     float64 (K, 2), the final positions of dots born or moved by more than
     ``threshold``, in their order, then the start positions of the dots removed. Ids are
     unique within each set."""

@@ -8,9 +8,9 @@ from . import escape_budget, render_density, zoom_view
 
 
 def zoom_animator(mp, stipple, animate):
-    """An :class:`~lbganim.animate.Animator` for the zoom ``mp``: its exact flow, and its
+    """An :class:`~lbganim.video.animate.Animator` for the zoom ``mp``: its exact flow, and its
     frames read as their own darkness."""
-    from ..animate import Animator
+    from ..video.animate import Animator
     from ..params import DensityParams
 
     return Animator(stipple, DensityParams(), animate, zoom_flow(mp), darkness=zoom_darkness)
@@ -27,7 +27,7 @@ def zoom_flow(mp):
 
 def zoom_darkness(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(darkness, grey uint8) of a zoom frame, which is its darkness already (the
-    ``darkness`` of an :class:`~lbganim.animate.Animator` of the zoom)."""
+    ``darkness`` of an :class:`~lbganim.video.animate.Animator` of the zoom)."""
     return rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8)
 
 

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .io.atomic import atomic_path  # noqa: E402
+from ..io.atomic import atomic_path  # noqa: E402
 
 COLORS = {"lbg": "C0", "lbg_paper": "C2", "lloyd": "C1", "white": "0.5",
           "balance": "C0", "no_balance": "C2", "paper": "C3",
@@ -38,7 +38,7 @@ def _save(fig, outdir: Path, name: str) -> str:
 
 
 def _stipple_image(xy, diameter, width, height, *, dot_scale=1.0, scale=1.0):
-    from .render import raster
+    from ..render import raster
 
     return raster(np.asarray(xy), np.broadcast_to(np.asarray(diameter, float), (len(xy),)), width, height,
                   scale=scale, dot_scale=dot_scale)

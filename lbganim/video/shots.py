@@ -2,7 +2,7 @@
 
 A scene cut ends a shot: the next frame re-converges from one point instead of following
 the dots (paper 4.3 carries dots only where the content moves). Shots are independent of
-each other, which is what lets a render farm them out (:mod:`lbganim.distributed`), so
+each other, which is what lets a render farm them out (:mod:`lbganim.video.distributed`), so
 the detector must give the same cuts whether it runs online in the sequential frame loop
 or as a pre-pass over the whole input. It is *causal* (a frame's decision depends on the
 frames up to it only) and cheap: it works on a small grey thumbnail and needs no flow.
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import LbganimError
+from ..errors import LbganimError
 
 #: width of the thumbnails the detector compares (height keeps the aspect ratio)
 THUMB_WIDTH = 64

@@ -3,24 +3,24 @@
 Frame 0 converges from one point. Every later frame starts from the previous frame's
 dots moved by the forward flow (below ``flow_threshold`` the flow is taken for noise
 and the dots stay), drops dots that left the picture, and runs a few LBG iterations
-on its *active set* (:mod:`lbganim.active`): the cells where the picture moved or
+on its *active set* (:mod:`lbganim.video.active`): the cells where the picture moved or
 changed, or the previous frame left something unsettled, and their neighbours. The
 other dots stay exactly where they are and their cells are not computed.
 
-The flow is kept only where the frames show motion (:mod:`lbganim.motion`: a fast
+The flow is kept only where the frames show motion (:mod:`lbganim.video.motion`: a fast
 flow's noise and its halos around moving objects would shake the still dots), and a dot
 that the frame's iterations moved by less than ``move_threshold`` returns to where the
 flow put it, so settled areas keep still.
 
 Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
 mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
-where the *regional* tone is off (:mod:`lbganim.tone`): where a neighbourhood's mass
+where the *regional* tone is off (:mod:`lbganim.video.tone`): where a neighbourhood's mass
 over its ink leaves [1 - tone_tolerance, 1 + tone_tolerance], its fullest cells
 split or its emptiest lose their dots, by a seeded coin whose odds grow with the
 error. So the tone follows the content (no ghost of a dark object that has left)
-with no churn where it is right. A scene cut (found by :class:`lbganim.shots.CutDetector`,
+with no churn where it is right. A scene cut (found by :class:`lbganim.video.shots.CutDetector`,
 or given) re-converges from one point instead, with ids and randomness that depend on
-the seed and the cut's frame index only (:func:`lbganim.shots.shot_origin`), so every
+the seed and the cut's frame index only (:func:`lbganim.video.shots.shot_origin`), so every
 shot can be rendered on its own.
 """
 from __future__ import annotations
@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import params as P
-from .flow import FlowProvider, inside
-from .params import AnimateParams  # noqa: F401 - defined with every group in params
+from .. import params as P
+from ..flow import FlowProvider, inside
+from ..params import AnimateParams  # noqa: F401 - defined with every group in params
 from .shots import CutDetector, shot_origin
-from .stipple import Result, Stippler
+from ..stipple import Result, Stippler
 
 
 @dataclass
@@ -50,7 +50,7 @@ class Motion:
 
     grid: tuple
     prev_grey: np.ndarray | None
-    flow: np.ndarray | None  # the flow where the frames show motion (lbganim.motion)
+    flow: np.ndarray | None  # the flow where the frames show motion (lbganim.video.motion)
     coarse_flow: np.ndarray  # float32 (gh, gw, 2)
     coarse_grey: np.ndarray  # float32 (gh, gw) in [0, 1]
     coarse_darkness: np.ndarray | None  # float (gh, gw), for the tone wake
@@ -78,7 +78,7 @@ def prepare_frames(frames, animator: "Animator"):
 
     Density (and its prefix tables), optical flow, the cut thumbnail and the frame's
     :class:`Motion` depend on the frames (and the shot's dot spacing) alone, not on the
-    dots, so they run ahead of the stippling (:func:`lbganim.pipeline.render_animation` runs this on a thread). The
+    dots, so they run ahead of the stippling (:func:`lbganim.video.pipeline.render_animation` runs this on a thread). The
     motion is computed with the grid the animator has when the frame is prepared; a frame
     whose shot's grid is not known yet (the first frames of a shot, while its first frame
     converges) or is another computes its motion when it is stippled. Either way the
@@ -118,7 +118,7 @@ class FrameResult:
     result: Result
     cut: bool = False
     advected: int = 0  # dots carried in from the previous frame (after dropping leavers)
-    difference: float = 0.0  # cut score against the previous frame (lbganim.shots.cut_score)
+    difference: float = 0.0  # cut score against the previous frame (lbganim.video.shots.cut_score)
     timings: dict = field(default_factory=dict)
     #: share of the cells whose statistics the frame's iterations computed (1: all)
     recomputed: float = 1.0
@@ -172,7 +172,7 @@ class Animator:
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
         self._smap = None
-        self.grid = None  # lbganim.active.ActiveGrid, made by frame 0
+        self.grid = None  # lbganim.video.active.ActiveGrid, made by frame 0
         self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
         #: (the grid's reference grey, its darkness), so the tone wake maps the grey once
         self._reference_darkness = (None, None)
@@ -207,7 +207,7 @@ class Animator:
     # -- the loop ------------------------------------------------------------------
     def density_of(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(darkness float32 (H, W), grey uint8 (H, W)) of a frame."""
-        from .density import darkness_table, frame_density
+        from ..density import darkness_table, frame_density
 
         if self._darkness is not None:
             return self._darkness(frame)
@@ -260,7 +260,7 @@ class Animator:
         made ahead of the stippling (on the prefetch thread: serially, beside the
         stippler's parallel kernels); None for the size-map model (its map is read by
         the stippling)."""
-        from .stipple import density_tables
+        from ..stipple import density_tables
 
         if self.sp.size_model == "map":
             return None
@@ -269,7 +269,7 @@ class Animator:
     def _size_map(self, shape):
         """The size-map image of ``stipple.size_map`` at the frames' size (read once)."""
         if self._smap is None or self._smap.shape != tuple(shape):
-            from .density import load_map
+            from ..density import load_map
 
             self._smap = load_map(self.sp.size_map, shape)
         return self._smap
@@ -296,7 +296,7 @@ class Animator:
         return res
 
     def _follow(self, index, rho, grey_u8, size_map, t, flow=None, motion=None, tables=None) -> FrameResult:
-        from .flow import sample_flow
+        from ..flow import sample_flow
 
         prev, ap = self.prev, self.ap
         t0 = time.perf_counter()
@@ -399,7 +399,7 @@ class Animator:
     def _coarse_darkness(self, coarse_grey) -> np.ndarray:
         """The darkness of a coarse grey (the grid's cell means, in [0, 1])."""
         if self._lut is None:
-            from .density import darkness_table
+            from ..density import darkness_table
 
             self._lut = darkness_table(self.dp)
         levels = np.arange(256, dtype=np.float32) / 255.0
@@ -407,7 +407,7 @@ class Animator:
 
     # -- what a frame derives from its frames alone --------------------------------------
     def motion(self, prev_grey_u8, grey_u8, flow, index: int, grid) -> Motion:
-        """Frame ``index``'s :class:`Motion` on ``grid`` (an :class:`~lbganim.active.ActiveGrid`,
+        """Frame ``index``'s :class:`Motion` on ``grid`` (an :class:`~lbganim.video.active.ActiveGrid`,
         whose geometry alone is read): the flow from the previous frame kept where the
         frames show motion (``motion_noise``, grown by ``motion_grow`` dot spacings), its
         mean over the grid's cells (an analytic flow's at their centres), the frame's grey
@@ -417,7 +417,7 @@ class Animator:
         ap = self.ap
         if getattr(self.flow, "needs_frames", True):
             if ap.motion_noise > 0:
-                # the flow where the frames show no change is noise (lbganim.motion)
+                # the flow where the frames show no change is noise (lbganim.video.motion)
                 flow = supported_flow(prev_grey_u8, grey_u8, flow, noise=ap.motion_noise,
                                       grow=ap.motion_grow * grid.spacing)
             cflow = grid.coarse_flow(flow)
@@ -440,9 +440,9 @@ class Animator:
     def _tone_adjust(self, st: Stippler):
         """The tone-driven births and deaths of one iteration of ``st`` (an ``adjust``
         for :meth:`Stippler.step`)."""
-        from .kernels.active import tone_decide
-        from .kernels.voronoi import MASS
-        from .stipple import ink
+        from ..kernels.active import tone_decide
+        from ..kernels.voronoi import MASS
+        from ..stipple import ink
         from .tone import regional_ratio
 
         ap = self.ap
@@ -477,7 +477,7 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
     started the frame (``xy0``, the same ids) return there: a Lloyd step of a settled
     area moves its dots by a few hundredths of a spacing, back and forth from frame to
     frame, which is flicker and no better a picture."""
-    from .kernels.frame import slots
+    from ..kernels.frame import slots
 
     where, _ = slots(np.ascontiguousarray(ids0, np.int64), np.ascontiguousarray(ids1, np.int64))
     idx = np.flatnonzero(where >= 0)
@@ -492,7 +492,7 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
     """Where a frame's iterations changed something: dots born or moved by more than
     ``threshold`` (final positions) and dots removed (their start positions)."""
-    from .kernels.frame import unsettled
+    from ..kernels.frame import unsettled
 
     return unsettled(np.ascontiguousarray(xy0, np.float64), np.ascontiguousarray(ids0, np.int64),
                      np.ascontiguousarray(xy1, np.float64), np.ascontiguousarray(ids1, np.int64),

@@ -4,13 +4,13 @@ A parallel render (``--workers N``) forks its worker processes from a forkserver
 imported Dask and lbganim's frame loop once (:data:`FORKSERVER_PRELOAD`). Importing those
 takes about 1.5 s, so the forkserver is started first thing, while the command imports the
 frame loop and opens its input. This module imports nothing heavy for that reason: not
-Dask, numpy or numba (see :mod:`lbganim.distributed` for the cluster itself).
+Dask, numpy or numba (see :mod:`lbganim.video.distributed` for the cluster itself).
 """
 from __future__ import annotations
 
 import signal
 
-from .errors import LbganimError
+from ..errors import LbganimError
 
 #: what a local cluster's worker processes import once, in the forkserver they are forked
 #: from (not each one on its first shot): Dask, and the modules a shot task runs. Only
@@ -20,7 +20,7 @@ from .errors import LbganimError
 #: Measured at a 2-worker start on this 2-core machine: the workers ready 1.0-1.2 s after
 #: the start with spawn, then 0.8-1.2 CPU-s each importing on the first shot; 1.5 s with
 #: this preload, then 0.6 CPU-s each (the numba cache); closed in 0.05 s instead of 0.6 s.
-FORKSERVER_PRELOAD = ["distributed", "lbganim.distributed", "lbganim.pipeline", "lbganim.animate",
+FORKSERVER_PRELOAD = ["distributed", "lbganim.video.distributed", "lbganim.video.pipeline", "lbganim.video.animate",
                       "lbganim.flow.opencv", "lbganim.warmup"]
 
 
@@ -36,7 +36,7 @@ def prestart_local_workers():
     """Start the forkserver that a local cluster's workers will be forked from, now: it
     imports :data:`FORKSERVER_PRELOAD` (about 1.5 s) while this process goes on (importing
     Dask, planning the render) instead of after. Call it before Dask is imported here.
-    It never sees Ctrl-C (see :func:`lbganim.distributed._local_cluster`)."""
+    It never sees Ctrl-C (see :func:`lbganim.video.distributed._local_cluster`)."""
     import importlib.util
     import multiprocessing
     import multiprocessing.forkserver

@@ -6,7 +6,7 @@ A wider dot is an Archimedean spiral from its centre out to the circle where the
 edge meets the dot's edge, one closing turn on that circle and a line back to the
 centre: its turns are at most 0.9 pen widths apart, so the pen covers the whole disk,
 and every stroke starts and ends at its dot's centre, so the pen-up order is a path
-over the centres (:mod:`lbganim.tour`). Each pen is an Inkscape layer
+over the centres (:mod:`lbganim.plotter.tour`). Each pen is an Inkscape layer
 (``inkscape:groupmode="layer"``), which vpype reads as one layer per pen.
 """
 from __future__ import annotations
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import params as P
-from .errors import LbganimError
-from .params import option
+from .. import params as P
+from ..errors import LbganimError
+from ..params import option
 
 #: page sizes in mm, portrait (width, height)
 PAGES = {"a5": (148.0, 210.0), "a4": (210.0, 297.0), "a3": (297.0, 420.0), "a2": (420.0, 594.0),

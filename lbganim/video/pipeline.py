@@ -1,4 +1,4 @@
-"""From frames to files: drives an :class:`~lbganim.animate.Animator` and the sinks.
+"""From frames to files: drives an :class:`~lbganim.video.animate.Animator` and the sinks.
 
 Shared by ``lbganim video`` and ``lbganim mandelbrot``. Outputs:
 
@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LbganimError
-from .io.atomic import write_text
-from .io.patterns import sidecar
-from .io.points import load_points, save_points
-from .render import raster, svg
+from ..errors import LbganimError
+from ..io.atomic import write_text
+from ..io.patterns import sidecar
+from ..io.points import load_points, save_points
+from ..render import raster, svg
 
 VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
 #: libx264 settings of video outputs, chosen by measurement on dense 1280x720 dot frames
@@ -47,14 +47,14 @@ class Output:
     path: str
 
     def frame_path(self, index: int) -> Path:
-        from .io.patterns import FramePattern  # the one output-pattern parser
+        from ..io.patterns import FramePattern  # the one output-pattern parser
 
         return FramePattern.parse(self.path).path(index)
 
 
 def parse_outputs(paths) -> list[Output]:
     """Classify -o arguments; an unknown kind is an error before any work is done."""
-    from .io.patterns import FramePattern, has_field
+    from ..io.patterns import FramePattern, has_field
 
     out = []
     for p in paths:
@@ -157,14 +157,14 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     ----------
     frames : iterable of (index, frame); the animator turns a frame into its darkness
         (an RGB/grey picture by its DensityParams, or by its own ``darkness``).
-    animator : :class:`~lbganim.animate.Animator`, or :class:`lbganim.colour.ColourAnimator`
+    animator : :class:`~lbganim.video.animate.Animator`, or :class:`lbganim.colour.ColourAnimator`
         (one per ink, one flow): its frames' dots carry an ``ink`` array and the outputs
         are drawn in its inks (:func:`drawing`).
     outputs : list of :class:`Output`
     fps : float; size : (W, H) of the frames.
     render : RenderParams for the raster and SVG outputs.
     config_text : TOML saved beside the outputs (and compared on resume).
-    first : number of the first frame: a shot of a longer render (lbganim.distributed)
+    first : number of the first frame: a shot of a longer render (lbganim.video.distributed)
         writes its frames' points files and sequence files from there (with ``resume``,
         continuing after its own finished frames); its video outputs hold its frames only.
     on_frame : called with each finished frame's number (progress across processes).
@@ -174,7 +174,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     density_out : a PNG sequence pattern (``dir/%06d.png``): each frame's density as a grey
         image (black = full ink), the picture the dots are fitted to.
     """
-    from .params import RenderParams
+    from ..params import RenderParams
 
     rp = render or RenderParams()
     w, h = size
@@ -248,7 +248,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         if n_started is not None:
             # a stop signal can land inside tempfile.mkstemp, before atomic_path may clean up:
             # this frame's temporaries go here, once nothing writes any more
-            from .io.atomic import remove_leftovers
+            from ..io.atomic import remove_leftovers
 
             remove_leftovers([p for p in (pdir / POINTS_NAME.format(n_started) if pdir else None,
                                           dens.frame_path(n_started) if dens is not None else None)
@@ -288,7 +288,7 @@ def _resume_point(pdir: Path | None, outputs, first: int, config_text) -> int:
                            "come from other parameters (start again without --resume)")
     if config_text is not None and saved.exists() and saved.read_text() != config_text:
         raise LbganimError(f"cannot resume: the parameters differ from those in {saved}")
-    from .io.atomic import remove_leftovers
+    from ..io.atomic import remove_leftovers
 
     # what a killed run (SIGKILL, power loss) left half-written: the config, the videos
     # and the frames it was writing (its points file or sequence frames are those of
@@ -327,7 +327,7 @@ class FrameWriter:
     """
 
     def __init__(self, outputs, animator, *, fps, size, render, done: int = 0):
-        from .io.sinks import BackgroundSink, open_sink
+        from ..io.sinks import BackgroundSink, open_sink
 
         self.w, self.h = size
         self.rp = render
@@ -378,12 +378,12 @@ class FrameWriter:
 def make_animator(groups, flow):
     """The animator of a render's parameter groups (AnimateParams, StippleParams,
     DensityParams[, RenderParams[, ColourParams]]): black ink, or with colour inks one
-    :class:`~lbganim.animate.Animator` per ink sharing one flow
+    :class:`~lbganim.video.animate.Animator` per ink sharing one flow
     (:class:`lbganim.colour.ColourAnimator`)."""
     ap, sp, dp = groups[:3]
     cp = groups[4] if len(groups) > 4 else None
     if cp is not None and cp.is_colour:
-        from .colour import ColourAnimator
+        from ..colour import ColourAnimator
 
         return ColourAnimator(cp, sp, dp, ap, flow)
     from .animate import Animator
@@ -402,7 +402,7 @@ def drawing(animator):
 
 
 def _write_png(path, img):
-    from .io.sinks import write_png  # the one PNG writer
+    from ..io.sinks import write_png  # the one PNG writer
 
     write_png(path, img)
 

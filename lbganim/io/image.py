@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LbganimError
-from .limits import check_memory
+from ..errors import LbganimError
+from ..limits import check_memory
 
 #: Rec. 601 luma weights (R, G, B); OpenCV's RGB2GRAY is their fixed-point form.
 LUMA = (0.299, 0.587, 0.114)

@@ -2,14 +2,14 @@
 
 Frames inside a shot depend on each other (each starts from the previous frame's dots);
 shots do not (a cut re-converges from one point, with ids and randomness derived from the
-seed and the shot's first frame, see :mod:`lbganim.shots`). So a render is:
+seed and the shot's first frame, see :mod:`lbganim.video.shots`). So a render is:
 
 1. **scan** (per input, in this process on a thread, while the cluster starts): decode the
    input once and run the cut detector, the same one the sequential frame loop runs
    online, giving the shot list;
 2. **render_shot** (one task per shot, the most work first: :func:`shot_cost`): open the
    input at the shot's first frame and run the ordinary frame loop
-   (:func:`lbganim.pipeline.render_animation`) over the shot. It writes the points files
+   (:func:`lbganim.video.pipeline.render_animation`) over the shot. It writes the points files
    and PNG/SVG frames under their final names, exactly what a sequential run writes, and
    one video segment per video output;
 3. **assemble** (here, in the calling process): join the segments of each video output
@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LbganimError
+from ..errors import LbganimError
 from .forkserver import FORKSERVER_PRELOAD, prestart_local_workers, require_dask  # noqa: F401
 from .pipeline import POINTS_NAME, Output
 from .shots import Shot, shots_from_cuts
@@ -179,7 +179,7 @@ def scan(job: Job) -> tuple[list[int], int, list[float]]:
     """The input's cut frame numbers and frame count (the sequential loop's decisions), and
     each frame's ink: its darkness mass, which :func:`shot_cost` turns into work."""
     from .animate import Animator
-    from .io.frames import open_source
+    from ..io.frames import open_source
     from .shots import detect_cuts
 
     ap, sp, dp = job.params[:3]
@@ -248,10 +248,10 @@ def check_lease(job: Job, n: int | None = None):
 
 def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     """Render one shot into its final points/sequence files and its video segments."""
-    from .flow import make_flow
-    from .io.frames import open_source
+    from ..flow import make_flow
+    from ..io.frames import open_source
     from .pipeline import make_animator, render_animation
-    from .warmup import warmup
+    from ..warmup import warmup
 
     check_lease(job)
     _set_threads(threads)
@@ -487,7 +487,7 @@ def render_jobs(client, jobs: list[Job], *, scans: dict | None = None, resume=Fa
 
     from distributed import as_completed
 
-    from .io.atomic import write_text
+    from ..io.atomic import write_text
 
     token = uuid.uuid4().hex[:8]
     scans = background_scans(jobs) if scans is None else scans
@@ -637,7 +637,7 @@ def concat_segments(segments, path, n_frames: int) -> bool:
     """
     import imageio_ffmpeg
 
-    from .io.atomic import atomic_path
+    from ..io.atomic import atomic_path
 
     path = Path(path)
     listing = Path(segments[0]).parent / f"concat-{uuid.uuid4().hex[:8]}.txt"
@@ -691,7 +691,7 @@ def count_frames(path) -> int:
 def encode_from_points(job: Job, output: Output, n_frames: int):
     """Render frames 0..n-1 from the points files and encode them (the sequential way:
     the same frame writer, drawing and encoder settings)."""
-    from .io.points import load_points
+    from ..io.points import load_points
     from .pipeline import FrameWriter, make_animator
 
     writer = FrameWriter([output], make_animator(job.params, None), fps=job.fps, size=job.size,

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .kernels import tour as K
+from ..kernels import tour as K
 
 #: nearest neighbours each point's 2-opt / Or-opt moves consider
 NEIGHBOURS = 8
