@@ -118,7 +118,12 @@ def test_outputs_show_the_colour_rendering(render):
     from lbganim.video.distributed import count_frames
 
     assert count_frames(render / "v.mp4") == N
-    video = iio.imread(render / "v.mp4", index=N - 1)
+    # the project's own reader: imageio's ffmpeg plugin leaves its pipes to the garbage
+    # collector, whose ResourceWarning then fails whichever test is running
+    from lbganim.io.frames import open_source
+
+    with open_source(str(render / "v.mp4"), start=N - 1, frames=1) as src:
+        video = next(iter(src))[1]
     for k, p in enumerate(_points(render)):
         png = iio.imread(render / "png" / f"{k:06d}.png")
         layers = [C._Layer(q["xy"], q["diameter"], W, H) for q in C.split_points(p)]

@@ -8,9 +8,7 @@ relaxation-only iterations finish the set (see :meth:`Stippler.run`).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -21,176 +19,11 @@ from ..kernels import frame as F
 from ..kernels import lbg as K
 from ..kernels import voronoi as V
 from ..params import StippleParams
+from .cells import (MAX_POINTS, NeighbourCache, _carry_by_id, _density_tables, _tables_shape,  # noqa: F401
+                    density_tables, lbg_update)
+from .result import History, Result  # noqa: F401
 from .sizes import cell_diameters, ink
 
-
-@dataclass
-class History:
-    """Per-iteration record: points at the start, splits, removals, error, thresholds."""
-
-    points: list = field(default_factory=list)
-    splits: list = field(default_factory=list)
-    removals: list = field(default_factory=list)
-    error: list = field(default_factory=list)
-    lower: list = field(default_factory=list)
-    upper: list = field(default_factory=list)
-
-    def append(self, points, splits, removals, error, lower, upper):
-        self.points.append(int(points))
-        self.splits.append(int(splits))
-        self.removals.append(int(removals))
-        self.error.append(float(error))
-        self.lower.append(float(lower))
-        self.upper.append(float(upper))
-
-    def __len__(self):
-        return len(self.points)
-
-    def as_arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v) for k, v in dataclasses.asdict(self).items()}
-
-
-@dataclass
-class Result:
-    """A finished point set (DESIGN.md points file fields) and how it was reached.
-
-    ``mass_ratio`` is each final cell's mass over its dot's ink.
-    """
-
-    xy: np.ndarray
-    diameter: np.ndarray
-    id: np.ndarray
-    width: int
-    height: int
-    history: History
-    mass_ratio: np.ndarray
-    next_id: int = 0
-
-    def __len__(self):
-        return len(self.xy)
-
-    @classmethod
-    def from_points(cls, points: dict, width: int, height: int) -> "Result":
-        """The set a points file holds (DESIGN.md fields), to continue an animation from."""
-        n = len(points["id"])
-        return cls(xy=np.asarray(points["xy"], np.float64), diameter=np.asarray(points["diameter"]),
-                   id=np.asarray(points["id"], np.int64), width=width, height=height,
-                   history=History(), mass_ratio=np.asarray(points.get("mass_ratio", np.ones(n))),
-                   next_id=int(points["next_id"]))
-
-
-def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, counter, *,
-               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None):
-    """Algorithm 1's per-cell rule on computed cells: the next points and their ids.
-
-    Parameters
-    ----------
-    stats : float64 (N, N_STATS) cell statistics; target : float64 (N,) each dot's ink.
-    lower, upper : the thresholds T_l, T_u (times the ink).
-    ids : int64 (N,); next_id : the first fresh id; width, height : the domain.
-    seed, counter : seed the split jitter.
-    split, remove : allow each kind of change (both False: a Lloyd iteration).
-    balance_to : "tone" or a point count: also split the most overfull / remove the
-        emptiest kept cells until the new set has that many points ("tone": the count
-        at which the mean mass/ink ratio is 1).
-    fraction : share of the threshold rule's candidates that do change (a seeded coin
-        per cell); 1: all of them, as in Algorithm 1.
-    adjust : callable(decision, stats, target, ids), optional
-        Changes the decisions in place after the threshold rule and the coin, before
-        balancing (an animation's tone-driven births and deaths).
-
-    Returns
-    -------
-    xy float64 (M, 2), ids int64 (M,), decision int8 (N,), points out per cell int64 (N,)
-    """
-    n = len(stats)
-    decision = np.empty(n, np.int8)
-    par = n >= K.PARALLEL_FROM
-    (K.decide_parallel if par else K.decide)(stats, target, float(lower), float(upper),
-                                             bool(split), bool(remove), decision)
-    if fraction < 1.0:
-        K.thin(decision, stats, ids, int(seed), int(counter), float(fraction))
-    if adjust is not None:
-        adjust(decision, stats, target, ids)
-    if balance_to is not None:
-        ratio = stats[:, V.MASS] / target
-        goal = int(round(ratio.sum())) if balance_to == "tone" else int(balance_to)
-        k = goal - int(decision.astype(np.int64).sum())
-        kept = np.flatnonzero(decision == K.KEEP)
-        order = kept[np.argsort(ratio[kept], kind="stable")]
-        if k > 0:
-            decision[order[len(order) - min(k, len(order)):]] = K.SPLIT
-        elif k < 0:
-            decision[order[: min(-k, len(order))]] = K.REMOVE
-    if n and not np.any(decision != K.REMOVE):
-        # less ink than one dot: the fullest cell keeps its point, so a picture always
-        # has at least one
-        decision[int(np.argmax(stats[:, V.MASS]))] = K.KEEP
-    counts = decision.astype(np.int64)  # REMOVE=0, KEEP=1, SPLIT=2 points out
-    offset = np.cumsum(counts) - counts
-    is_split = (decision == K.SPLIT).astype(np.int64)
-    split_rank = np.cumsum(is_split) - is_split
-    m = int(counts.sum())
-    out_xy = np.empty((m, 2))
-    out_ids = np.empty(m, np.int64)
-    (K.apply_parallel if par else K.apply)(
-        stats, decision, offset, split_rank, ids, int(next_id), float(width), float(height),
-        int(seed), int(counter), out_xy, out_ids)
-    return out_xy, out_ids, decision, counts
-
-
-@dataclass
-class NeighbourCache:
-    """Each point's likely Voronoi neighbours, to start the next cell search from.
-
-    ``lists[k]`` holds indices into the points whose ids are ``ids`` (layout of
-    :func:`lbganim.kernels.voronoi.cell_stats_cached`). Handed to
-    :meth:`Stippler.set_points` with another frame's points, it is matched by id.
-    """
-
-    ids: np.ndarray
-    lists: np.ndarray
-
-
-def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:
-    """Candidate lists for the points with ``ids`` from a cache of other points, by id."""
-    old = np.asarray(cache.ids, np.int64)
-    order = np.argsort(old, kind="stable")
-    pos = np.minimum(np.searchsorted(old, ids, sorter=order), max(len(old) - 1, 0))
-    found = old[order[pos]] == ids if len(old) else np.zeros(len(ids), bool)
-    parent = np.where(found, order[pos], -1).astype(np.int64)
-    first = np.full(len(old), -1, np.int64)
-    first[parent[found]] = np.flatnonzero(found)
-    count = (first >= 0).astype(np.int64)
-    cand = np.empty((len(ids), V.MAX_NEIGHBOURS), np.int32)
-    V.carry_neighbours(np.ascontiguousarray(cache.lists, np.int32), parent, first, count, cand)
-    return cand
-
-
-#: more dots than this is taken for a mistaken dot size (memory grows ~100 bytes a dot)
-MAX_POINTS = 10_000_000
-
-
-def _tables_shape(rho, params: StippleParams) -> tuple:
-    extra = params.size_model in ("variance", "map")
-    return (rho.shape[0], rho.shape[1] + 1, V.N_TABLES if extra else 3)
-
-
-def density_tables(rho, params: StippleParams, size_map=None, *, parallel: bool = True) -> np.ndarray:
-    """float64 (H, W + 1, 3 or 5): the per-row prefix sums of a density (float32 (H, W),
-    checked) that the cell statistics integrate, for ``params``' size model (the
-    variance and map models read two more; ``size_map`` float32 (H, W) for the map's).
-    ``parallel`` False: on the calling thread alone (a thread beside the stippler's)."""
-    return _density_tables(check_density(rho), params, size_map, parallel)
-
-
-def _density_tables(rho, params, size_map, parallel=True):
-    if size_map is None:
-        size_map = np.zeros((1, 1), np.float32)
-    out = np.empty(_tables_shape(rho, params))
-    kernel = V.prefix_tables if parallel else V.prefix_tables_serial
-    kernel(rho, np.ascontiguousarray(size_map, np.float32), out)
-    return out
 
 
 class Stippler:
