@@ -278,17 +278,19 @@ def reflectance(coverage, inks) -> np.ndarray:
     return out
 
 
-def dot_coverage(res, scale=1.0, dot_scale=1.0) -> np.ndarray:
-    """float32 (H', W') share of each pixel under a layer's dots (overlaps counted once)."""
+def dot_coverage(res, scale=1.0, dot_scale=1.0, style=None, layer=0) -> np.ndarray:
+    """float32 (H', W') share of each pixel under a layer's dots (overlaps counted once);
+    ``style``: a :class:`lbganim.styles.Style` (None: round dots)."""
     from .render import raster
 
-    img = raster(res.xy, res.diameter, res.width, res.height, scale=scale, dot_scale=dot_scale)
+    img = raster(res.xy, res.diameter, res.width, res.height, scale=scale, dot_scale=dot_scale,
+                 style=style, ids=getattr(res, "id", None), layer=layer)
     return 1.0 - img.astype(np.float32) / 255.0
 
 
-def render(layers, inks, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
+def render(layers, inks, *, scale=1.0, dot_scale=1.0, style=None) -> np.ndarray:
     """uint8 (H', W', 3) sRGB picture of the layers' dots in their ink colours."""
-    cov = np.stack([dot_coverage(r, scale, dot_scale) for r in layers])
+    cov = np.stack([dot_coverage(r, scale, dot_scale, style, k) for k, r in enumerate(layers)])
     rgb = linear_to_srgb(reflectance(cov, inks))
     return (rgb * 255.0 + 0.5).astype(np.uint8)
 
@@ -398,7 +400,7 @@ def quality(image, result: ColourResult, *, sigma_spacings: float = 2.0) -> dict
 
 
 # -- output -----------------------------------------------------------------------------
-def svg(result: ColourResult, *, dot_scale=1.0, title="lbganim colour stipple") -> str:
+def svg(result: ColourResult, *, dot_scale=1.0, title="lbganim colour stipple", style=None) -> str:
     """SVG text: one Inkscape layer per ink, one filled circle per dot, in pixel units.
 
     Inks multiply (``mix-blend-mode: multiply``) so overlaps look as on paper.
@@ -410,12 +412,18 @@ def svg(result: ColourResult, *, dot_scale=1.0, title="lbganim colour stipple") 
     parts = [f'<?xml version="1.0" encoding="UTF-8"?>\n'
              f'<svg xmlns="http://www.w3.org/2000/svg" '
              f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" version="1.1" '
+             + ('xmlns:xlink="http://www.w3.org/1999/xlink" ' if style is not None else "") +
              f'width="{w}" height="{h}" viewBox="0 0 {w} {h}">\n<title>{xml_text(title)}</title>\n'
              f'<rect width="{w}" height="{h}" fill="white"/>\n']
     for k, (res, name, col) in enumerate(zip(result.layers, result.names, result.colours), 1):
         rad = np.asarray(res.diameter, np.float64) * 0.5 * dot_scale
         parts.append(f'<g inkscape:groupmode="layer" inkscape:label="{k} {name}" id="layer{k}" '
                      f'fill="{col}" style="mix-blend-mode:multiply">\n')
+        if style is not None:  # the layer's shapes (lbganim.styles)
+            parts.extend(style.svg_body(res.xy, res.diameter, w, h, ids=getattr(res, "id", None),
+                                        dot_scale=dot_scale, layer=k))
+            parts.append("</g>\n")
+            continue
         parts.append("".join(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="{q:.3f}"/>\n'
                              for (x, y), q in zip(res.xy.tolist(), rad.tolist())))
         parts.append("</g>\n")
@@ -510,6 +518,7 @@ class _Layer:
     diameter: np.ndarray
     width: int
     height: int
+    id: np.ndarray | None = None
 
     def __len__(self):
         return len(self.xy)
@@ -650,16 +659,20 @@ class ColourAnimator:
         self.prev_grey = grey_u8
 
     # -- drawing -----------------------------------------------------------------------
-    def layers(self, xy, diameter, ink, width, height) -> list:
+    def layers(self, xy, diameter, ink, width, height, ids=None) -> list:
         ink = np.asarray(ink)
-        return [_Layer(np.asarray(xy)[ink == k], np.asarray(diameter)[ink == k], width, height)
+        return [_Layer(np.asarray(xy)[ink == k], np.asarray(diameter)[ink == k], width, height,
+                       None if ids is None else np.asarray(ids)[ink == k])
                 for k in range(len(self.colours))]
 
-    def raster(self, xy, diameter, ink, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
+    def raster(self, xy, diameter, ink, width, height, *, scale=1.0, dot_scale=1.0, style=None,
+               ids=None) -> np.ndarray:
         """uint8 (H', W', 3): the dots in their inks, subtractively (:func:`render`)."""
-        return render(self.layers(xy, diameter, ink, width, height), self.inks, scale=scale, dot_scale=dot_scale)
+        return render(self.layers(xy, diameter, ink, width, height, ids), self.inks, scale=scale,
+                      dot_scale=dot_scale, style=style)
 
-    def svg(self, xy, diameter, ink, width, height, *, dot_scale=1.0, title="lbganim colour stipple") -> str:
+    def svg(self, xy, diameter, ink, width, height, *, dot_scale=1.0, title="lbganim colour stipple",
+            style=None, ids=None) -> str:
         """SVG text with one layer per ink (:func:`svg`)."""
-        res = ColourResult(self.layers(xy, diameter, ink, width, height), self.names, self.colours, None)
-        return svg(res, dot_scale=dot_scale, title=title)
+        res = ColourResult(self.layers(xy, diameter, ink, width, height, ids), self.names, self.colours, None)
+        return svg(res, dot_scale=dot_scale, title=title, style=style)

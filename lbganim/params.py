@@ -194,6 +194,21 @@ class RenderParams(ParamGroup):
     section = "render"
     scale: float = option(1.0, gt=0.0, hi=16.0, help="PNG pixels per input pixel")
     dot_scale: float = option(1.0, gt=0.0, hi=10.0, help="drawn diameter / ink diameter (shrink dots to inspect)")
+    # the drawing style (lbganim.styles): what each dot is drawn as, its ink kept
+    style: str = option("dots", help="what each dot is drawn as: dots, dashes (short strokes along the "
+                                     "picture's contours), a built-in glyph (square, triangle, star, "
+                                     "cross, hexagon, ring), glyph:FILE.svg (a one-path SVG symbol), "
+                                     "or line (one closed line through all dots)")
+    stroke_orientation: str = option("structure", help="direction of dashes and glyphs: structure "
+                                     "(along the contours of the darkness), cell (the dot's Voronoi "
+                                     "cell's long axis), random (fixed per dot), or an angle in degrees")
+    dash_ratio: float = option(4.0, lo=1.0, hi=20.0, help="length / width of a dash (1: a round dot)")
+
+    def _check_together(self):
+        if self.style != "dots" or self.stroke_orientation != "structure":
+            from .styles import check_style
+
+            check_style(self.style, self.stroke_orientation)  # a one-line error before any work
 
 
 #: optical flow methods (lbganim.flow implements them)

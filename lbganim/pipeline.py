@@ -332,7 +332,10 @@ class FrameWriter:
         self.w, self.h = size
         self.rp = render
         self.done = done
+        from .styles import make
+
         self.draw_raster, self.draw_svg = drawing(animator)
+        self.style = make(render)  # None: round dots; a line style keeps its tour here
         scaled = (int(round(self.w * render.scale)), int(round(self.h * render.scale)))
         self.sinks = []
         try:
@@ -350,10 +353,11 @@ class FrameWriter:
     def write(self, n: int, dots) -> None:
         """Frame ``n``'s dots (a points-file mapping: ``xy``, ``diameter``, ``ink`` optional)."""
         xy, diameter, ink = dots["xy"], dots["diameter"], dots.get("ink")
+        sty = {} if self.style is None else {"style": self.style, "ids": dots.get("id")}
         img = None
         if self.sinks or any(o.kind == "png" for o in self.seqs):
             img = self.draw_raster(xy, diameter, ink, self.w, self.h, scale=self.rp.scale,
-                                   dot_scale=self.rp.dot_scale)
+                                   dot_scale=self.rp.dot_scale, **sty)
             for s in self.sinks:
                 s.write(img)
         for o in self.seqs:
@@ -364,7 +368,8 @@ class FrameWriter:
                 _write_png(path, img)
             else:
                 write_text(path, self.draw_svg(xy, diameter, ink, self.w, self.h,
-                                               dot_scale=self.rp.dot_scale, title=f"lbganim frame {n}"))
+                                               dot_scale=self.rp.dot_scale, title=f"lbganim frame {n}",
+                                               **sty))
 
     def close(self) -> None:
         for s in self.sinks:

@@ -127,6 +127,7 @@ class PenLayer:
     diameter: np.ndarray
     colour: str = "#000000"
     name: str = "black"
+    ids: np.ndarray | None = None  # the dots' ids (a style's random angles)
 
 
 @dataclass
@@ -166,8 +167,11 @@ def _fmt(v: float) -> str:
 
 
 def plot(layers: list[PenLayer], width, height, params: PlotterParams = PlotterParams(), *,
-         dot_scale=1.0, title="lbganim stipple", progress=None) -> Plot:
-    """Lay out the pens' dots on the page, order each pen's strokes, write the SVG."""
+         dot_scale=1.0, title="lbganim stipple", progress=None, style=None) -> Plot:
+    """Lay out the pens' dots on the page, order each pen's strokes, write the SVG.
+
+    ``style`` (:class:`lbganim.styles.Style`): dashes and glyphs filled with pen strokes,
+    or the line as one closed stroke per pen (:mod:`lbganim.styles.plot`)."""
     from . import tour
 
     lay = fit(width, height, params)
@@ -178,15 +182,39 @@ def plot(layers: list[PenLayer], width, height, params: PlotterParams = PlotterP
     for li, layer in enumerate(layers, 1):
         xy = lay.to_mm(np.asarray(layer.xy, np.float64).reshape(-1, 2))
         dmm = np.asarray(layer.diameter, np.float64) * lay.scale * dot_scale
-        order = pen_order(xy, params.order)
-        orders.append(order)
-        up += tour.travel(xy, order)
-        paths = []
-        for i in order.tolist():
-            pts = dot_stroke(xy[i, 0], xy[i, 1], dmm[i], pen)
-            down += float(np.hypot(*np.diff(pts, axis=0).T).sum())
-            paths.append('<path d="M' + " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in pts.tolist()) + '"/>')
-        strokes += len(order)
+        if style is not None and style.kind == "line":
+            # one closed stroke through every dot: no pen-up within the pen
+            order = style.line(np.asarray(layer.xy, np.float64).reshape(-1, 2), layer.diameter,
+                               layer.ids, li - 1) if len(xy) else np.zeros(0, np.int64)
+            orders.append(order)
+            pts = np.vstack([xy[order], xy[order[:1]]]) if len(order) else np.zeros((0, 2))
+            paths = []
+            if len(pts):
+                down += float(np.hypot(*np.diff(pts, axis=0).T).sum())
+                paths.append('<path d="M' + " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in pts.tolist())
+                             + ' Z"/>')
+                strokes += 1
+        else:
+            order = pen_order(xy, params.order)
+            orders.append(order)
+            paths = []
+            if style is None:
+                up += tour.travel(xy, order)
+                polys = (dot_stroke(xy[i, 0], xy[i, 1], dmm[i], pen) for i in order.tolist())
+            else:
+                from .styles.plot import strokes as style_strokes
+
+                ang = style.angles(np.asarray(layer.xy, np.float64).reshape(-1, 2), layer.diameter,
+                                   width, height, layer.ids)
+                polys = style_strokes(style, xy[order], dmm[order], ang[order], pen)
+            last = None
+            for pts in polys:
+                if style is not None and last is not None:
+                    up += float(np.hypot(*(pts[0] - last)))
+                last = pts[-1]
+                down += float(np.hypot(*np.diff(pts, axis=0).T).sum())
+                paths.append('<path d="M' + " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in pts.tolist()) + '"/>')
+            strokes += len(order)
         label = f"{li} {layer.name}".replace('"', "'").replace("<", "").replace("&", "")
         groups.append(f'<g inkscape:groupmode="layer" inkscape:label="{label}" id="layer{li}" '
                       f'fill="none" stroke="{layer.colour}" stroke-width="{_fmt(pen)}" '

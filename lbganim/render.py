@@ -16,14 +16,20 @@ def xml_text(text) -> str:
     return escape(clean)
 
 
-def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
+def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0, style=None, ids=None,
+           layer=0) -> np.ndarray:
     """uint8 (round(H*scale), round(W*scale)) image of black dots on white.
 
     Parameters
     ----------
     xy : float (N, 2) in input pixels; diameter : float (N,) in input pixels.
     scale : output pixels per input pixel. dot_scale : drawn / ink diameter.
+    style : a :class:`lbganim.styles.Style` (dashes, glyphs, line), None for round dots;
+    ids (the dots' ids) and layer (an ink's number) let it keep its strokes between frames.
     """
+    if style is not None:
+        return style.raster(xy, diameter, width, height, ids=ids, scale=scale, dot_scale=dot_scale,
+                            layer=layer)
     w = max(int(round(width * scale)), 1)
     h = max(int(round(height * scale)), 1)
     xy = np.ascontiguousarray(np.asarray(xy, np.float64) * scale)
@@ -37,8 +43,12 @@ def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarr
     return out
 
 
-def svg(xy, diameter, width, height, *, dot_scale=1.0, title="lbganim stipple") -> str:
-    """SVG text: one circle per dot, viewBox = the input size in pixels."""
+def svg(xy, diameter, width, height, *, dot_scale=1.0, title="lbganim stipple", style=None,
+        ids=None) -> str:
+    """SVG text: one circle per dot, viewBox = the input size in pixels (with a ``style``,
+    its shapes: :meth:`lbganim.styles.Style.svg`)."""
+    if style is not None:
+        return style.svg(xy, diameter, width, height, ids=ids, dot_scale=dot_scale, title=title)
     xy = np.asarray(xy, np.float64)
     r = np.asarray(diameter, np.float64) * 0.5 * dot_scale
     head = (f'<?xml version="1.0" encoding="UTF-8"?>\n'

@@ -97,24 +97,28 @@ def write_outputs(res, outputs, rp: P.RenderParams, source="", *, plotter=None, 
     from ..io.points import save_points
     from ..io.sinks import write_png
     from ..render import raster, svg
+    from ..styles import make
 
+    style = make(rp)
     for out in outputs:
         ext = Path(out).suffix.lower()
         if ext == ".png":
             img = raster(res.xy, res.diameter, res.width, res.height, scale=rp.scale,
-                         dot_scale=rp.dot_scale)
+                         dot_scale=rp.dot_scale, style=style, ids=res.id)
             write_png(out, img)
         elif ext == ".svg" and plotter is not None and plotter.plotter:
             from ..plotter import PenLayer, plot
 
-            pl = plot([PenLayer(res.xy, res.diameter)], res.width, res.height, plotter,
-                      dot_scale=rp.dot_scale, title=f"lbganim stipple of {Path(str(source)).name}")
+            pl = plot([PenLayer(res.xy, res.diameter, ids=res.id)], res.width, res.height, plotter,
+                      dot_scale=rp.dot_scale, title=f"lbganim stipple of {Path(str(source)).name}",
+                      style=style)
             write_text(out, pl.svg)
             if not quiet:
                 print(f"{out}: {pl.summary()}")
         elif ext == ".svg":
             write_text(out, svg(res.xy, res.diameter, res.width, res.height, dot_scale=rp.dot_scale,
-                                title=f"lbganim stipple of {Path(str(source)).name}"))
+                                title=f"lbganim stipple of {Path(str(source)).name}", style=style,
+                                ids=res.id))
         elif ext == ".npz":
             save_points(out, res.xy, res.diameter, res.id, res.width, res.height, next_id=res.next_id)
         else:  # check_outputs ran first
@@ -167,22 +171,26 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
     res = stipple_colour(rgb, cp, sp, dp, callback=bar.update if bar else None)
     if bar:
         bar.close()
+    from ..styles import make
+
+    style = make(rp)
     for out in args.output:
         ext = Path(out).suffix.lower()
         if ext == ".png":
-            write_png(out, render(res.layers, res.inks, scale=rp.scale, dot_scale=rp.dot_scale))
+            write_png(out, render(res.layers, res.inks, scale=rp.scale, dot_scale=rp.dot_scale, style=style))
         elif ext == ".svg" and pp.plotter:
             from ..plotter import PenLayer, plot
 
-            pl = plot([PenLayer(r.xy, r.diameter, c, n) for r, c, n in zip(res.layers, res.colours, res.names)],
+            pl = plot([PenLayer(r.xy, r.diameter, c, n, ids=r.id)
+                       for r, c, n in zip(res.layers, res.colours, res.names)],
                       res.layers[0].width, res.layers[0].height, pp, dot_scale=rp.dot_scale,
-                      title=f"lbganim colour stipple of {Path(str(args.input)).name}")
+                      title=f"lbganim colour stipple of {Path(str(args.input)).name}", style=style)
             write_text(out, pl.svg)
             if not args.quiet:
                 print(f"{out}: {pl.summary()}")
         elif ext == ".svg":
             write_text(out, svg(res, dot_scale=rp.dot_scale,
-                                title=f"lbganim colour stipple of {Path(str(args.input)).name}"))
+                                title=f"lbganim colour stipple of {Path(str(args.input)).name}", style=style))
         elif ext == ".npz":
             save_points(out, res)
         else:  # check_outputs ran first

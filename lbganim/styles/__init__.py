@@ -1,0 +1,131 @@
+"""Drawing styles beyond round dots: dashes, glyphs and one continuous line.
+
+Every style keeps each dot's ink (its disk's area, pi d^2 / 4): a dash or glyph is a unit
+shape of area pi/4 (:mod:`.shapes`) scaled by the dot's diameter and turned by the
+orientation field (:mod:`.orientation`); the line (:mod:`.line`) gives each dot the two
+half-edges of the closed tour next to it, as wide as its ink needs. ``dots`` is not a
+style object: the round-dot renderer draws it, unchanged.
+
+:func:`make` builds a :class:`Style` from the render parameters; its ``raster`` and
+``svg`` take the same arguments as :func:`lbganim.render.raster` / ``svg`` plus the dots'
+ids (for ``random`` angles and the line's repair between frames).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import LbganimError
+from . import orientation as O
+from . import shapes as S
+
+NAMES = ("dots", "dashes", *S.BUILTIN, "line")
+
+
+def parse(style: str):
+    """(kind, shape-or-None): kind in dots / dashes / glyph / line; one-line errors."""
+    s = str(style).strip()
+    if s in ("dots", "dashes", "line"):
+        return s, None
+    if s in S.BUILTIN:
+        return "glyph", S.builtin(s)
+    if s.startswith("glyph:"):
+        return "glyph", S.read_glyph(s[len("glyph:"):])
+    raise LbganimError(f"unknown style {style!r} (choose from {', '.join(NAMES)}, or glyph:FILE.svg)")
+
+
+def check_style(style: str, orientation: str) -> None:
+    parse(style)
+    O.parse(orientation)
+
+
+def make(rp):
+    """The :class:`Style` of RenderParams ``rp``, or None for round dots."""
+    if getattr(rp, "style", "dots") == "dots":
+        return None
+    return Style(rp.style, rp.stroke_orientation, rp.dash_ratio)
+
+
+class Style:
+    """A drawing style: raster and SVG of a frame's dots. Holds the line's tour between
+    frames (one per ``layer`` key), so one object should draw one sequence."""
+
+    def __init__(self, style: str = "dashes", orientation: str = "structure", dash_ratio: float = 4.0):
+        self.name = str(style)
+        self.kind, shape = parse(style)
+        self.orientation = O.parse(orientation)
+        self.dash_ratio = float(dash_ratio)
+        self.shape = S.dash(dash_ratio) if self.kind == "dashes" else shape
+        self._lines = {}
+
+    # -- geometry ------------------------------------------------------------------------
+    def angles(self, xy, diameter, width, height, ids=None):
+        if self.kind == "glyph" and self.orientation == "structure" and self.shape.name in ("ring",):
+            return np.zeros(len(xy))  # a round glyph: no direction to show
+        return O.angles(xy, diameter, width, height, self.orientation, ids)
+
+    def line(self, xy, diameter, ids=None, layer=0):
+        """The closed tour through the dots (int64 (N,)), repaired from the last call's."""
+        from .line import LineState
+
+        st = self._lines.get(layer)
+        if st is None:
+            st = self._lines[layer] = LineState()
+        return st.update(xy, ids)
+
+    # -- drawing -------------------------------------------------------------------------
+    def polygons(self, xy, diameter, width, height, *, ids=None, scale=1.0, dot_scale=1.0, layer=0):
+        """(verts, cstart, dstart) in output pixels (``scale`` per input pixel)."""
+        from .raster import place
+
+        xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        d = np.asarray(diameter, np.float64) * dot_scale
+        if self.kind == "line":
+            from .line import pieces
+
+            tour = self.line(xy, diameter, ids, layer)
+            return pieces(xy * scale, d * scale, tour)
+        ang = self.angles(xy, diameter, width, height, ids)
+        return place(self.shape, xy * scale, d * scale, ang)
+
+    def raster(self, xy, diameter, width, height, *, ids=None, scale=1.0, dot_scale=1.0, layer=0):
+        """uint8 (round(H*scale), round(W*scale)) image, black on white."""
+        from .raster import draw_polygons
+
+        w = max(int(round(width * scale)), 1)
+        h = max(int(round(height * scale)), 1)
+        if len(xy) == 0:
+            return np.full((h, w), 255, np.uint8)
+        return draw_polygons(*self.polygons(xy, diameter, width, height, ids=ids, scale=scale,
+                                            dot_scale=dot_scale, layer=layer), w, h)
+
+    def svg_body(self, xy, diameter, width, height, *, ids=None, dot_scale=1.0, layer=0,
+                 prefix="s") -> tuple[str, str]:
+        """(defs, body): the shape once in ``<defs>`` and one ``<use>`` per dot, or the
+        line as one closed path."""
+        from .svg import line_path, uses
+
+        xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        d = np.asarray(diameter, np.float64) * dot_scale
+        if self.kind == "line":
+            tour = self.line(xy, diameter, ids, layer)
+            return "", line_path(xy, d, tour)
+        ang = self.angles(xy, diameter, width, height, ids)
+        return uses(self.shape, xy, d, ang, f"{prefix}{layer}")
+
+    def svg(self, xy, diameter, width, height, *, ids=None, dot_scale=1.0, title="lbganim stipple") -> str:
+        from ..render import xml_text
+
+        defs, body = self.svg_body(xy, diameter, width, height, ids=ids, dot_scale=dot_scale)
+        return (f'<?xml version="1.0" encoding="UTF-8"?>\n'
+                f'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
+                f'version="1.1" width="{width}" height="{height}" viewBox="0 0 {width} {height}">\n'
+                f"<title>{xml_text(title)}</title>\n" + defs +
+                f'<rect width="{width}" height="{height}" fill="white"/>\n<g fill="black">\n'
+                + body + "</g>\n</svg>\n")
+
+
+def ink_of(diameter) -> np.ndarray:
+    """The ink (area) of each dot: pi d^2 / 4."""
+    return math.pi / 4 * np.asarray(diameter, np.float64) ** 2
