@@ -1,15 +1,18 @@
 """Stroke directions: along the contours of the darkness, the dot's cell, fixed, or random.
 
 ``structure``: the structure tensor of the dots' own ink density (each dot's ink splatted
-on a grid of half a dot spacing, smoothed over 1.5 spacings), its gradient products
+on a grid of half a dot spacing, smoothed over 0.75 spacings), its gradient products
 smoothed over 3 spacings; a stroke lies along the eigenvector of the smaller eigenvalue,
 i.e. along the edges and contours of the darkness. Where the picture is flat the tensor
-is weak and its direction noise, so a weak tensor of the cells' own second moments (in
-``structure`` mode scaled to a few percent of the picture's typical structure) takes
-over there: the stroke follows the cell's long axis, and where the cell is round too a
-fixed 45 degrees. The field is a smooth function of the dots alone, so a video whose
-dots move a little turns its strokes a little, and a points file re-rendered later
-gets the same strokes.
+is no more than the dots' own discreteness and its direction is noise, so a weak fixed
+tensor about that strong (45 degrees) is added: flat areas get parallel strokes that
+stay put, and a dot's stroke turns only where the picture has structure. The field is
+a smooth function of the dots alone, so a video whose dots move a little turns its
+strokes a little, and a points file re-rendered later gets the same strokes.
+
+``cell``: the long axis of the dot's Voronoi cell (its central second moments, of the
+cell's geometry). ``random``: an angle hashed from the dot's id. A number: that angle.
+Angles are radians from +x towards +y (image axes, y down).
 """
 from __future__ import annotations
 
@@ -23,11 +26,14 @@ MODES = ("structure", "cell", "random")
 
 #: density grid step and smoothing radii, in mean dot spacings
 GRID = 0.5
-SIGMA_DENSITY = 1.5
+SIGMA_DENSITY = 0.75
 SIGMA_TENSOR = 3.0
-#: weight of the flat-region fallback against the picture's mean structure (trace)
-FLAT = 0.05
-#: stroke angle where both the picture and the cell are round (degrees from +x)
+#: weight of the fixed direction in units of (density / spacing)^2 (grid units): a flat
+#: stipple's own tensor trace averages 0.016 of that (measured on 2.5 px dots); at this
+#: weight 0.05 px of jitter turns the strokes of a flat stipple by 0.7 degrees (95th
+#: percentile) while strokes on stripes keep within 3 degrees of them (median)
+NOISE = 0.016
+#: stroke angle where the picture is flat (degrees from +x)
 DEFAULT_DEG = 45.0
 
 
@@ -56,14 +62,31 @@ def _hash_angle(ids) -> np.ndarray:
     return (z >> np.uint64(11)).astype(np.float64) * (math.pi / float(1 << 53))
 
 
-def structure_tensor(xy, diameter, width, height):
-    """(Jxx, Jxy, Jyy) float64 (N,) at each dot, and the mean trace over the grid."""
-    from scipy import ndimage
+def _blur(a, sigma):
+    import cv2
 
+    return cv2.GaussianBlur(a, (0, 0), sigmaX=float(sigma), borderType=cv2.BORDER_REPLICATE)
+
+
+def _sample(grid, u):
+    """Bilinear samples of ``grid`` (gh, gw) at grid coordinates ``u`` (N, 2) = (x, y)."""
+    gh, gw = grid.shape
+    x = np.clip(u[:, 0], 0, gw - 1)
+    y = np.clip(u[:, 1], 0, gh - 1)
+    x0 = np.minimum(np.floor(x).astype(np.int64), gw - 2)
+    y0 = np.minimum(np.floor(y).astype(np.int64), gh - 2)
+    fx, fy = x - x0, y - y0
+    return ((grid[y0, x0] * (1 - fx) + grid[y0, x0 + 1] * fx) * (1 - fy)
+            + (grid[y0 + 1, x0] * (1 - fx) + grid[y0 + 1, x0 + 1] * fx) * fy)
+
+
+def structure_tensor(xy, diameter, width, height):
+    """(Jxx, Jxy, Jyy, floor) float64 (N,) at each dot: the structure tensor of the dots'
+    ink density (grid units) and the strength of a flat stipple's own noise there."""
     n = len(xy)
     spacing = math.sqrt(width * height / max(n, 1))
     g = max(GRID * spacing, 1.0)
-    gw, gh = int(math.ceil(width / g)) + 1, int(math.ceil(height / g)) + 1
+    gw, gh = int(math.ceil(width / g)) + 2, int(math.ceil(height / g)) + 2
     ink = math.pi / 4 * np.asarray(diameter, np.float64) ** 2 / (g * g)
     # bilinear splat of each dot's ink (grid nodes at (i + 0.5) * g)
     u = np.asarray(xy, np.float64) / g - 0.5
@@ -75,12 +98,14 @@ def structure_tensor(xy, diameter, width, height):
             wgt = (f[:, 0] if dx else 1 - f[:, 0]) * (f[:, 1] if dy else 1 - f[:, 1])
             np.add.at(rho, (i0[:, 1] + dy, i0[:, 0] + dx), ink * wgt)
     s = spacing / g
-    rho = ndimage.gaussian_filter(rho, SIGMA_DENSITY * s, mode="nearest")
+    rho = _blur(rho, SIGMA_DENSITY * s)
     gy, gx = np.gradient(rho)
-    comps = [ndimage.gaussian_filter(a, SIGMA_TENSOR * s, mode="nearest") for a in (gx * gx, gx * gy, gy * gy)]
-    coords = [u[:, 1], u[:, 0]]
-    at = [ndimage.map_coordinates(c, coords, order=1, mode="nearest") for c in comps]
-    return at[0], at[1], at[2], float(np.mean(comps[0] + comps[2]))
+    comps = [_blur(a, SIGMA_TENSOR * s) for a in (gx * gx, gx * gy, gy * gy)]
+    at = [_sample(c, u) for c in comps]
+    # the tensor a flat field of dots has from their discreteness alone grows with the
+    # local ink: (density / spacing)^2 times a constant measured on flat stipples
+    floor = NOISE * (_sample(rho, u) / s) ** 2
+    return at[0], at[1], at[2], floor
 
 
 def cell_moments(xy, width, height):
@@ -118,26 +143,19 @@ def angles(xy, diameter, width, height, mode, ids=None) -> np.ndarray:
         return np.full(n, math.radians(float(mode)))
     if mode == "random":
         return _hash_angle(np.arange(n) if ids is None else ids)
-    ixx, ixy, iyy = cell_moments(xy, width, height)
     if mode == "cell":
-        return _axis(ixx, ixy, iyy)
-    jxx, jxy, jyy, mean_tr = structure_tensor(xy, diameter, width, height)
-    # the stroke runs across the gradient: the tensor's minor axis, i.e. the major axis
-    # of (trace I - J); the cell's moments (normalised to unit trace) and a fixed
-    # direction fill in where the picture is flat
-    tr = jxx + jyy
-    ca, cb, cc = _stroke_tensor(jxx, jxy, jyy, tr)
-    it = np.maximum(ixx + iyy, 1e-300)
-    anis = np.hypot(ixx - iyy, 2 * ixy) / it  # 0 round .. 1 a line
-    w_cell = FLAT * mean_tr * np.clip(anis / 0.2, 0.0, 1.0)
-    w_fix = 0.2 * FLAT * mean_tr + 1e-300
+        return _axis(*cell_moments(xy, width, height))
+    jxx, jxy, jyy, floor = structure_tensor(xy, diameter, width, height)
+    # the stroke runs across the gradient: the tensor turned a quarter; where the picture
+    # is flat a weak fixed direction (about the tensor of the dots' own noise) wins
+    a, b, c = _stroke_tensor(jxx, jxy, jyy)
     t = math.radians(DEFAULT_DEG)
-    a = ca + w_cell * ixx / it + w_fix * math.cos(t) ** 2
-    b = cb + w_cell * ixy / it + w_fix * math.cos(t) * math.sin(t)
-    c = cc + w_cell * iyy / it + w_fix * math.sin(t) ** 2
+    a = a + floor * math.cos(t) ** 2
+    b = b + floor * math.cos(t) * math.sin(t)
+    c = c + floor * math.sin(t) ** 2
     return _axis(a, b, c)
 
 
-def _stroke_tensor(jxx, jxy, jyy, tr):
+def _stroke_tensor(jxx, jxy, jyy):
     """The gradient tensor turned a quarter: same strength, major axis along the contour."""
     return jyy, -jxy, jxx

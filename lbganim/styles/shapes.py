@@ -138,6 +138,10 @@ def dash(ratio: float) -> Shape:
     return Shape("dash", (np.ascontiguousarray(poly),), d)
 
 
+def _z(p) -> complex:
+    return complex(float(p.x), float(p.y))
+
+
 def read_glyph(path) -> Shape:
     """A one-path SVG symbol as a unit shape (curves flattened to polygons).
 
@@ -170,16 +174,16 @@ def read_glyph(path) -> Shape:
         segs = [s for s in sp if not isinstance(s, se.Move)]
         if not segs:
             continue
-        closed = isinstance(segs[-1], se.Close) or (
-            abs(complex(segs[-1].end) - complex(segs[0].start)) < 1e-9 * max(1.0, abs(complex(segs[0].start))))
+        z0 = _z(segs[0].start)
+        closed = isinstance(segs[-1], se.Close) or abs(_z(segs[-1].end) - z0) < 1e-9 * max(1.0, abs(z0))
         if not closed:
             raise LbganimError(f"{what}: its path is not closed")
         pts = []
         for s in segs:
             if isinstance(s, (se.Line, se.Close)):
-                pts.append(complex(s.end))
+                pts.append(_z(s.end))
             else:
-                pts.extend(complex(s.point(t)) for t in np.linspace(0, 1, 17)[1:])
+                pts.extend(_z(s.point(t)) for t in np.linspace(0, 1, 17)[1:])
         c = np.array([[z.real, z.imag] for z in pts])
         if len(c) >= 3:
             contours.append(c)

@@ -1,0 +1,345 @@
+"""Drawing styles: exact ink per dot, orientation, the line, bad input, plotter files."""
+import math
+import re
+import subprocess
+import sys
+from itertools import combinations
+
+import numpy as np
+import pytest
+
+from lbganim.errors import LbganimError
+from lbganim.styles import NAMES, Style, check_style, orientation as O, shapes as S
+from lbganim.styles import line as L
+
+SHAPED = [n for n in NAMES if n not in ("dots", "line")]
+
+
+def _grid_dots(n_side=6, pitch=12.0, seed=0):
+    rng = np.random.default_rng(seed)
+    g = (np.arange(n_side) + 0.5) * pitch
+    xy = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2) + rng.uniform(-0.5, 0.5, (n_side * n_side, 2))
+    d = rng.uniform(2.0, 4.0, len(xy))
+    return xy, d, n_side * pitch
+
+
+def _naive_coverage(poly, h, w, ss=24):
+    """Slow reference: the share of ss x ss sample points of each pixel inside the polygon
+    (even-odd crossing test)."""
+    s = (np.arange(ss) + 0.5) / ss
+    xs = (np.arange(w)[:, None] + s[None, :]).reshape(-1)
+    ys = (np.arange(h)[:, None] + s[None, :]).reshape(-1)
+    px, py = np.meshgrid(xs, ys)
+    inside = np.zeros(px.shape, bool)
+    x0, y0 = poly[:, 0], poly[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    for a, b, c, d in zip(x0, y0, x1, y1):
+        cross = ((b > py) != (d > py)) & (px < (c - a) * (py - b) / (d - b + 1e-300) + a)
+        inside ^= cross
+    return inside.reshape(h, ss, w, ss).mean(axis=(1, 3))
+
+
+@pytest.mark.parametrize("name", ["square", "star", "cross"])
+def test_coverage_matches_supersampled_reference(name):
+    from lbganim.kernels import shapes as K
+
+    sh = S.builtin(name)
+    c, s = math.cos(0.4), math.sin(0.4)
+    poly = np.ascontiguousarray(sh.contours[0] @ np.array([[c, s], [-s, c]]) * 9.0 + [8.3, 7.6])
+    out = np.zeros((16, 16))
+    K.coverage(poly, np.array([0, len(poly)], np.int64), 0, 1, 16, 16, out)
+    assert out.sum() == pytest.approx(81.0 * math.pi / 4, rel=1e-9)  # exact area
+    assert np.abs(out - _naive_coverage(poly, 16, 16)).max() < 0.04
+
+
+def test_unit_shapes_have_the_dot_area():
+    for name in S.BUILTIN:
+        assert S.builtin(name).area() == pytest.approx(math.pi / 4, rel=1e-12)
+    for r in (1.0, 2.5, 4.0):
+        assert S.dash(r).area() == pytest.approx(math.pi / 4, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", SHAPED + ["line"])
+def test_raster_ink_of_every_dot(name):
+    """Far-apart dots: the ink in each dot's block is its disk's area (within 3 %)."""
+    xy, d, size = _grid_dots()
+    st = Style(name, "random")
+    if name == "line":  # the line's bands meet: compare the whole drawing
+        img = st.raster(xy, d, size, size)
+        ink = (1.0 - img / 255.0).sum()
+        assert ink == pytest.approx((math.pi / 4 * d * d).sum(), rel=0.03)
+        return
+    img = st.raster(xy, d, size, size)
+    cov = 1.0 - img / 255.0
+    blocks = cov.reshape(6, 12, 6, 12).sum(axis=(1, 3)).reshape(-1)
+    np.testing.assert_allclose(blocks, math.pi / 4 * d * d, rtol=0.03)
+
+
+def _svg_area(shape_d):
+    """Exact area of a unit shape's SVG path: shoelace over its vertices plus the arcs'
+    circular segments (the dash)."""
+    if "A" not in shape_d:
+        area = 0.0
+        for sub in shape_d.split("Z"):
+            pts = np.array([list(map(float, p.split(","))) for p in re.findall(r"-?[\d.]+,-?[\d.]+", sub)])
+            if len(pts) >= 3:
+                area += S.polygon_area(pts)
+        return abs(area)
+    nums = [float(v) for v in re.findall(r"-?\d+\.?\d*", shape_d)]
+    h, r = -nums[0], -nums[1]  # M-h,-r: the straight part's half length and the end radius
+    return 2 * h * 2 * r + math.pi * r * r
+
+
+@pytest.mark.parametrize("name", SHAPED)
+def test_svg_shape_area_is_exact(name):
+    xy, d, size = _grid_dots(3)
+    text = Style(name).svg(xy, d, size, size)
+    shape_d = re.search(r'<path id="s0" d="([^"]+)"', text).group(1)
+    assert _svg_area(shape_d) == pytest.approx(math.pi / 4, rel=2e-4)  # 5 digits in the file
+    scales = [float(v) for v in re.findall(r"scale\(([\d.]+)\)", text)]
+    np.testing.assert_allclose(scales, d, atol=6e-4)
+    assert text.count("<use ") == len(d) and text.count("<path id=") == 1
+
+
+def test_line_svg_ink():
+    xy, d, size = _grid_dots(4)
+    text = Style("line").svg(xy, d, size, size)
+    sub = re.search(r'<path fill-rule="nonzero" d="([^"]+)"', text).group(1).split("Z")
+    areas = [abs(S.polygon_area(np.array([list(map(float, p.split(",")))
+                                          for p in re.findall(r"-?[\d.]+,-?[\d.]+", s)])))
+             for s in sub if s.strip()]
+    assert len(areas) == len(d)
+    assert sum(areas) == pytest.approx((math.pi / 4 * d * d).sum(), rel=0.01)
+
+
+def _stripes(deg, size=128, period=16.0):
+    yy, xx = np.mgrid[0:size, 0:size] + 0.5
+    th = math.radians(deg)
+    c = -math.sin(th) * xx + math.cos(th) * yy
+    return (0.5 + 0.45 * np.cos(2 * math.pi * c / period)).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def stripes30():
+    from lbganim.params import StippleParams
+    from lbganim.stipple import Stippler
+
+    return Stippler(_stripes(30.0), StippleParams(size=2.5, seed=3)).run()
+
+
+def _angle_err(a, deg):
+    return np.degrees(np.abs((a - math.radians(deg) + math.pi / 2) % math.pi - math.pi / 2))
+
+
+def test_dashes_follow_stripes(stripes30):
+    res = stripes30
+    a = O.angles(res.xy, res.diameter, 128, 128, "structure")
+    inner = (res.xy > 16).all(1) & (res.xy < 112).all(1)
+    assert np.median(_angle_err(a[inner], 30.0)) <= 5.0
+
+
+def test_strokes_turn_with_a_rotating_picture(stripes30):
+    res = stripes30
+    c = np.array([64.0, 64.0])
+    th = math.radians(20)
+    rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    xy2 = (res.xy - c) @ rot.T + c
+    keep = np.hypot(*(xy2 - c).T) < 60  # the rotated picture, inside the frame
+    a = O.angles(xy2[keep], res.diameter[keep], 128, 128, "structure")
+    inner = np.hypot(*(xy2[keep] - c).T) < 36  # away from the disk's rim
+    a0 = O.angles(res.xy, res.diameter, 128, 128, "structure")
+    inner0 = np.hypot(*(res.xy - c).T) < 36
+    assert np.median(_angle_err(a0[inner0], 30.0)) <= 5.0
+    assert np.median(_angle_err(a[inner], 50.0)) <= 5.0
+
+
+def test_flat_background_strokes_hold_still():
+    from lbganim.params import StippleParams
+    from lbganim.stipple import Stippler
+
+    res = Stippler(np.full((96, 96), 0.4, np.float32), StippleParams(size=2.5, seed=1)).run()
+    a0 = O.angles(res.xy, res.diameter, 96, 96, "structure")
+    moved = res.xy + np.random.default_rng(2).normal(0, 0.05, res.xy.shape)
+    a1 = O.angles(moved, res.diameter, 96, 96, "structure")
+    assert np.percentile(_angle_err(a1 - a0, 0.0), 95) < 2.0
+
+
+def test_fixed_random_and_cell_orientation():
+    xy, d, size = _grid_dots()
+    assert np.allclose(O.angles(xy, d, size, size, 30.0), math.radians(30))
+    ids = np.arange(len(xy)) * 7 + 3
+    r1 = O.angles(xy, d, size, size, "random", ids)
+    r2 = O.angles(xy[::-1], d[::-1], size, size, "random", ids[::-1])
+    assert np.array_equal(r1, r2[::-1]) and r1.std() > 0.5  # by id, not by place
+    # a row of dots 4 px apart: each cell is a tall strip, its long axis vertical
+    xy = np.column_stack([np.arange(10) * 4.0 + 2.0, np.full(10, 20.0)])
+    a = O.angles(xy, np.ones(10), 40, 40, "cell")
+    assert np.all(_angle_err(a, 90.0) < 1.0)
+
+
+# -- the line ------------------------------------------------------------------------------
+def _crossings(xy, t):
+    e = [(t[i], t[(i + 1) % len(t)]) for i in range(len(t))]
+
+    def ccw(a, b, c):
+        return (c[1] - a[1]) * (b[0] - a[0]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    n = 0
+    for (a, b), (c, d) in combinations(e, 2):
+        if len({a, b, c, d}) < 4:
+            continue
+        p, q, r, s = xy[a], xy[b], xy[c], xy[d]
+        if ccw(p, q, r) * ccw(p, q, s) < 0 and ccw(r, s, p) * ccw(r, s, q) < 0:
+            n += 1
+    return n
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_tour_is_two_optimal(seed):
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 100, (30, 2))
+    t = L.two_opt(xy, rng.permutation(30), k=29)
+    assert sorted(t.tolist()) == list(range(30))
+    assert _crossings(xy, t) == 0
+    # brute force: no pair of edges whose exchange shortens the cycle
+    d = lambda a, b: math.dist(xy[a], xy[b])  # noqa: E731
+    for i in range(30):
+        for j in range(i + 2, 30):
+            a, b, c, e = t[i], t[i + 1], t[j], t[(j + 1) % 30]
+            if e == a:
+                continue
+            assert d(a, c) + d(b, e) >= d(a, b) + d(c, e) - 1e-9
+
+
+def test_line_tour_small_case_against_optimum():
+    from itertools import permutations
+
+    xy = np.random.default_rng(4).uniform(0, 10, (8, 2))
+    t = L.closed_tour(xy)
+
+    def length(p):
+        return sum(math.dist(xy[p[i]], xy[p[(i + 1) % len(p)]]) for i in range(len(p)))
+
+    best = min(length((0,) + p) for p in permutations(range(1, 8)))
+    assert sorted(t.tolist()) == list(range(8))
+    assert length(t.tolist()) <= 1.1 * best
+
+
+def _stipple(rho, seed=0):
+    from lbganim.params import StippleParams
+    from lbganim.stipple import Stippler
+
+    return Stippler(rho, StippleParams(size=2.5, seed=seed)).run()
+
+
+def test_line_repair_keeps_the_edges_on_a_still_picture():
+    res = _stipple(_stripes(0.0, 96))
+    st = L.LineState()
+    t0 = st.update(res.xy, res.id)
+    rng = np.random.default_rng(5)
+    xy, ids = res.xy.copy(), res.id.copy()
+    for _ in range(3):  # jitter, a few deaths and births
+        xy = xy + rng.normal(0, 0.05, xy.shape)
+        keep = rng.random(len(xy)) > 0.01
+        xy, ids = xy[keep], ids[keep]
+        born = rng.uniform(10, 86, (5, 2))
+        xy = np.vstack([xy, born])
+        ids = np.concatenate([ids, ids.max() + 1 + np.arange(5)])
+        t = st.update(xy, ids)
+        assert sorted(t.tolist()) == list(range(len(xy)))
+        assert st.kept >= 0.9
+    assert len(t0) == len(res.xy)
+
+
+def test_line_follows_a_pan():
+    res = _stipple(_stripes(0.0, 96))
+    st = L.LineState()
+    st.update(res.xy, res.id)
+    t = st.update(res.xy + [3.0, 0.0], res.id)
+    assert st.kept >= 0.9
+    fresh = L.closed_tour(res.xy + [3.0, 0.0])
+    d = lambda tt, p: np.hypot(*np.diff(p[np.append(tt, tt[0])], axis=0).T).sum()  # noqa: E731
+    assert d(t, res.xy) <= 1.1 * d(fresh, res.xy)
+
+
+# -- the tone --------------------------------------------------------------------------------
+def test_tone_error_within_dots():
+    """A blurred rendering of each style matches the darkness about as well as the dots."""
+    import cv2
+
+    from lbganim.render import raster
+
+    yy, xx = np.mgrid[0:96, 0:96]
+    rho = (0.15 + 0.7 * xx / 95.0 * (0.6 + 0.4 * np.cos(yy / 15.0))).astype(np.float32)
+    res = _stipple(rho)
+
+    def err(img):
+        dark = 1.0 - img.astype(np.float64) / 255.0
+        b = cv2.GaussianBlur(dark, (0, 0), 3.0)
+        r = cv2.GaussianBlur(rho.astype(np.float64), (0, 0), 3.0)
+        return np.abs(b - r)[8:-8, 8:-8].mean()
+
+    base = err(raster(res.xy, res.diameter, 96, 96))
+    for name in ("dashes", "square", "star", "ring", "line"):
+        e = err(raster(res.xy, res.diameter, 96, 96, style=Style(name), ids=res.id))
+        assert e <= 1.3 * base + 0.005, (name, e, base)
+
+
+# -- bad input -----------------------------------------------------------------------------
+def test_bad_style_names(tmp_path):
+    with pytest.raises(LbganimError, match="unknown style"):
+        check_style("blobs", "structure")
+    with pytest.raises(LbganimError, match="stroke orientation"):
+        check_style("dashes", "sideways")
+    (tmp_path / "a.svg").write_text("not an svg at all")
+    (tmp_path / "open.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0,0 L1,0 L1,1"/></svg>')
+    (tmp_path / "two.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0,0 L1,0 L1,1 Z"/>'
+                                      '<path d="M0,0 L1,0 L0,1 Z"/></svg>')
+    (tmp_path / "flat.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0,0 L1,0 L2,0 Z"/></svg>')
+    (tmp_path / "none.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
+    for f, msg in [("a.svg", "not an SVG"), ("open.svg", "not closed"), ("two.svg", "2 paths"),
+                   ("flat.svg", "zero area"), ("none.svg", "no path"), ("missing.svg", "does not exist")]:
+        with pytest.raises(LbganimError, match=msg):
+            check_style(f"glyph:{tmp_path / f}", "structure")
+
+
+def test_glyph_file(tmp_path):
+    f = tmp_path / "drop.svg"
+    f.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">'
+                 '<path d="M5,0 C9,5 9,10 5,10 C1,10 1,5 5,0 Z"/></svg>')
+    st = Style(f"glyph:{f}")
+    assert st.shape.area() == pytest.approx(math.pi / 4)
+    xy, d, size = _grid_dots()
+    cov = 1.0 - st.raster(xy, d, size, size) / 255.0
+    np.testing.assert_allclose(cov.reshape(6, 12, 6, 12).sum(axis=(1, 3)).reshape(-1),
+                               math.pi / 4 * d * d, rtol=0.03)
+
+
+def test_cli_rejects_unknown_style_before_work(tmp_path):
+    import cv2
+
+    img = tmp_path / "in.png"
+    cv2.imwrite(str(img), np.full((16, 16), 128, np.uint8))
+    r = subprocess.run([sys.executable, "-m", "lbganim", "image", str(img), "-o", str(tmp_path / "o.png"),
+                        "--style", "blobs", "-q"], capture_output=True, text=True)
+    assert r.returncode != 0 and "unknown style" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "o.png").exists()
+
+
+# -- plotter files -------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["dashes", "star", "ring", "line"])
+def test_plotter_svg_reads_in_vpype(tmp_path, name):
+    vp = pytest.importorskip("vpype")
+    from lbganim.plotter import PenLayer, PlotterParams, plot
+
+    xy, d, size = _grid_dots(5)
+    pl = plot([PenLayer(xy, d)], size, size, PlotterParams(pen_width=0.5), style=Style(name))
+    f = tmp_path / "p.svg"
+    f.write_text(pl.svg)
+    doc = vp.read_multilayer_svg(str(f), 0.1)
+    n_paths = sum(len(lc) for lc in doc.layers.values())
+    assert n_paths == (1 if name == "line" else len(xy))
+    assert pl.strokes == n_paths
+    if name == "line":
+        assert pl.pen_up == 0.0
