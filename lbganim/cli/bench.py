@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from . import _common as C
 
-PARTS = ("still", "video", "mandelbrot", "plotter", "surface", "dask")
+PARTS = ("still", "video", "mandelbrot", "plotter", "surface", "dask", "styles")
 
 
 def add_parser(sub):
@@ -19,7 +19,8 @@ def add_parser(sub):
                     "against vpype's linesort (when vpype is installed) and CMYK stippling of a "
                     "512x512 picture. Surface: a mesh remeshed to 4750 vertices with the paper's "
                     "Table 1 (LBGANIM_BENCH_MESH=mesh.ply for a real scan). Dask: a 6-shot clip "
-                    "sequential vs --workers 2 vs all cores. Prints plain-text tables of medians.",
+                    "sequential vs --workers 2 vs all cores. Styles: drawing time, SVG size and tone "
+                    "error of each drawing style on a 20k-dot photograph, the line's edge keep rate. Prints plain-text tables of medians.",
         formatter_class=C.HelpFormatter)
     p.add_argument("--quick", action="store_true",
                    help="fewer repeats and no 2048x2048 size (about a third of the time)")
@@ -58,4 +59,8 @@ def run(args) -> int:
         from ..bench import dask
 
         dask.run(quick=args.quick, repeat=1 if args.quick else 3)
+    if "styles" in parts:
+        from ..bench import styles
+
+        styles.run(quick=args.quick)
     return 0

@@ -4,8 +4,9 @@ Each dot is a few closed contours; a pixel's coverage is the exact area of the p
 square inside the shape (signed-area accumulation along each row, as font rasterisers
 do: every edge adds its signed trapezoid areas to the cells it crosses, a running sum
 along the row gives the coverage). So the coverage of a dot sums to its polygon's area
-exactly. Dots combine as the round dots do (:mod:`lbganim.kernels.render`): coverage
-multiplies transmittance per band, then 8 bits.
+exactly. Overlapping shapes add their ink up to full black (not transmittance as the
+round dots do): a long dash or a ring reaches into its neighbours' room, and adding
+keeps the tone until the paper is covered. Then 8 bits.
 """
 import numba
 import numpy as np
@@ -71,7 +72,7 @@ def _edge(acc, ox, oy, ncols, nrows, x0, y0, x1, y1):
 
 @pjit
 def draw(verts, cstart, dstart, start, order, out):
-    """Black polygons on white, converted to 8 bits, in one pass per band.
+    """Black polygons on white (ink added, clamped at black), 8 bits, one pass per band.
 
     ``verts`` float64 (V, 2) output-pixel vertices; contour c is
     ``verts[cstart[c]:cstart[c + 1]]`` (closed implicitly); dot i owns contours
@@ -84,7 +85,7 @@ def draw(verts, cstart, dstart, start, order, out):
     for b in numba.prange(n_bands):
         r0 = b * BAND
         r1 = min(r0 + BAND, h)
-        band = np.ones((r1 - r0, w), np.float32)
+        band = np.zeros((r1 - r0, w), np.float32)  # ink laid down
         for s in range(start[b], start[b + 1]):
             i = order[s]
             v0 = cstart[dstart[i]]
@@ -127,10 +128,11 @@ def draw(verts, cstart, dstart, start, order, out):
                     if cov > 1e-9:
                         if cov > 1.0:
                             cov = 1.0
-                        band[ya - r0 + r, col] *= np.float32(1.0 - cov)
+                        band[ya - r0 + r, col] += np.float32(cov)
         for row in range(r1 - r0):
             for c in range(w):
-                out[r0 + row, c] = _to_u8(band[row, c])
+                v = band[row, c]
+                out[r0 + row, c] = _to_u8(np.float32(1.0) - (v if v < 1.0 else np.float32(1.0)))
 
 
 @jit

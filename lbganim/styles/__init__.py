@@ -51,7 +51,7 @@ class Style:
     """A drawing style: raster and SVG of a frame's dots. Holds the line's tour between
     frames (one per ``layer`` key), so one object should draw one sequence."""
 
-    def __init__(self, style: str = "dashes", orientation: str = "structure", dash_ratio: float = 4.0):
+    def __init__(self, style: str = "dashes", orientation: str = "structure", dash_ratio: float = 3.0):
         self.name = str(style)
         self.kind, shape = parse(style)
         self.orientation = O.parse(orientation)

@@ -104,7 +104,7 @@ def builtin(name: str) -> Shape:
         c = [np.array([[b, -a], [b, -b], [a, -b], [a, b], [b, b], [b, a], [-b, a], [-b, b],
                        [-a, b], [-a, -b], [-b, -b], [-b, -a]], np.float64)]
     elif name == "ring":
-        outer = _regular(48, phase=0.0)
+        outer = _regular(32, phase=0.0)
         c = [outer, 0.6 * outer[::-1]]  # the hole wound the other way
     else:
         raise LbganimError(f"unknown glyph {name!r} (choose from {', '.join(BUILTIN)})")
