@@ -343,3 +343,27 @@ def test_plotter_svg_reads_in_vpype(tmp_path, name):
     assert pl.strokes == n_paths
     if name == "line":
         assert pl.pen_up == 0.0
+
+
+def test_vpype_plugin_runs_in_vpype(tmp_path):
+    pytest.importorskip("vpype")
+    import tomllib
+    from pathlib import Path
+
+    import cv2
+    import vpype as vp
+    import vpype_cli
+
+    from lbganim.cli.vpype_plugin import lbganim
+
+    meta = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
+    assert meta["project"]["entry-points"]["vpype.plugins"]["lbganim"] == "lbganim.cli.vpype_plugin:lbganim"
+    img = tmp_path / "in.png"
+    yy, xx = np.mgrid[0:40, 0:40]
+    cv2.imwrite(str(img), (255 * xx / 39.0).astype(np.uint8))
+    if "lbganim" not in vpype_cli.cli.commands:  # the entry point of an older install
+        vpype_cli.cli.add_command(lbganim)
+    for style, want in [("dashes", None), ("line", 1)]:
+        doc = vpype_cli.execute(f"lbganim {img} --size 3 --style {style} linesort")
+        n = sum(len(lc) for lc in doc.layers.values())
+        assert isinstance(doc, vp.Document) and n > 20 if want is None else n == want
