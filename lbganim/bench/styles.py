@@ -100,3 +100,47 @@ def run(quick: bool = False, points: int = 20_000) -> dict:
     print(f"line repair per frame: {np.median(times):.3f} s, edge keep rate min {np.min(keeps):.3f} "
           f"mean {np.mean(keeps):.3f}")
     return out
+
+
+def pictures(outdir="docs", *, size: float = 2.5, box=(190, 130, 310, 250), scale: float = 2.0) -> list:
+    """docs/styles-NAME.png: each style on a crop of the sample photograph (``box`` x0 y0
+    x1 y1 in input pixels, drawn at ``scale``), and dashes in CMYK inks."""
+    from importlib.resources import files
+    from pathlib import Path
+
+    from .. import density as D
+    from ..colour import ColourParams, render, stipple_colour
+    from ..image import to_rgb
+    from ..io.sinks import write_png
+    from ..params import DensityParams, StippleParams
+    from ..render import raster
+    from ..stipple import Stippler
+    from ..styles import Style
+
+    src = str(files("lbganim") / "samples" / "hopper.jpg")
+    img = D.read_image(src)
+    rho = D.darkness(D.to_grey(img), DensityParams())
+    res = Stippler(rho, StippleParams(size=size)).run()
+    h, w = rho.shape
+    x0, y0, x1, y1 = (int(round(v * scale)) for v in box)
+    out = []
+    Path(outdir).mkdir(parents=True, exist_ok=True)
+    for name in STYLES:
+        style = None if name == "dots" else Style(name)
+        pic = raster(res.xy, res.diameter, w, h, scale=scale, style=style, ids=res.id)[y0:y1, x0:x1]
+        path = Path(outdir) / f"styles-{name}.png"
+        write_png(str(path), pic)
+        out.append(path)
+    cres = stipple_colour(to_rgb(img), ColourParams(colors="cmyk"), StippleParams(size=size), DensityParams())
+    pic = render(cres.layers, cres.inks, scale=scale, style=Style("dashes"))[y0:y1, x0:x1]
+    path = Path(outdir) / "styles-dashes-cmyk.png"
+    write_png(str(path), pic)
+    out.append(path)
+    return out
+
+
+if __name__ == "__main__":  # python -m lbganim.bench.styles [DIR]: the docs pictures
+    import sys
+
+    for p in pictures(sys.argv[1] if len(sys.argv) > 1 else "docs"):
+        print(p)
