@@ -328,7 +328,7 @@ def test_cli_rejects_unknown_style_before_work(tmp_path):
 
 
 # -- plotter files -------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["dashes", "star", "ring", "line"])
+@pytest.mark.parametrize("name", SHAPED + ["line"])
 def test_plotter_svg_reads_in_vpype(tmp_path, name):
     vp = pytest.importorskip("vpype")
     from lbganim.plotter import PenLayer, PlotterParams, plot

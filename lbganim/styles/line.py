@@ -1,7 +1,7 @@
 """The ``line`` style: every dot on one closed line ("TSP art"), kept from frame to frame.
 
-The first frame's line is the pen-order tour (:func:`lbganim.tour.order`, an open path)
-closed and taken through 2-opt as a cycle (:mod:`lbganim.kernels.line`). Later frames
+The first frame's line is the pen-order tour (:func:`lbganim.tour.order`, an open path,
+without its kicks) closed and taken through 2-opt as a cycle (:mod:`lbganim.kernels.line`). Later frames
 repair it: the dots that died are spliced out, the newborn inserted where they lengthen
 the line least, then 2-opt only around the changes, so on a still picture nearly every
 edge survives and the line does not jump.
@@ -54,7 +54,8 @@ def closed_tour(xy) -> np.ndarray:
     xy = np.ascontiguousarray(np.asarray(xy, np.float64).reshape(-1, 2))
     if len(xy) < 4:
         return np.arange(len(xy), dtype=np.int64)
-    t = tour.order(xy)
+    # no kicks: they shorten a 20k-dot line by about 1 % for ten times the time
+    t = tour.order(xy, kicks=0)
     # the open path's two ends are joined: 2-opt removes that long edge and any crossing
     return two_opt(xy, t)
 
@@ -64,6 +65,7 @@ class LineState:
 
     def __init__(self):
         self.ids = None  # int64 (N,) the tour as ids
+        self.xy = None  # float64 (N, 2) their places
         self.kept = None  # share of the last frame's edges kept (None on a fresh line)
 
     def update(self, xy, ids=None) -> np.ndarray:
@@ -73,18 +75,25 @@ class LineState:
         if ids is None or self.ids is None or n < 8:
             t = closed_tour(xy)
             self.ids = None if ids is None else np.asarray(ids, np.int64)[t]
+            self.xy = xy[t]
             self.kept = None
             return t
         ids = np.asarray(ids, np.int64)
-        t = repair(xy, ids, self.ids)
+        t = repair(xy, ids, self.ids, self.xy)
         self.kept = edge_keep_rate(self.ids, ids[t])
         self.ids = ids[t]
+        self.xy = xy[t]
         return t
 
 
-def repair(xy, ids, prev_ids) -> np.ndarray:
-    """The previous tour (``prev_ids``, a cycle of ids) carried to dots ``ids`` at ``xy``:
-    deaths spliced out, births inserted where cheapest, 2-opt around the changes."""
+#: a dot that moved more than this (pixels) since the last frame is looked at by 2-opt
+MOVED = 0.05
+
+
+def repair(xy, ids, prev_ids, prev_xy=None) -> np.ndarray:
+    """The previous tour (``prev_ids``, a cycle of ids, at ``prev_xy``) carried to dots
+    ``ids`` at ``xy``: deaths spliced out, births inserted where cheapest, 2-opt from the
+    dots beside a change and those that moved (all dots without ``prev_xy``)."""
     n = len(xy)
     where = {int(v): i for i, v in enumerate(ids.tolist())}
     kept = [where[v] for v in prev_ids.tolist() if v in where]
@@ -101,9 +110,14 @@ def repair(xy, ids, prev_ids) -> np.ndarray:
     live = np.isin(prev_ids, ids)
     beside = live & ~(np.roll(live, 1) & np.roll(live, -1))
     touched = [np.asarray([where[v] for v in prev_ids[beside].tolist()], np.int64)]
+    if prev_xy is None:
+        touched.append(np.arange(n, dtype=np.int64))
+    else:
+        step = np.hypot(*(xy[kept_a] - np.asarray(prev_xy)[live]).T)
+        touched.append(kept_a[step > MOVED])
     born = np.flatnonzero(~alive)
+    nbr = neighbours(xy, 2 * NEIGHBOURS)
     if len(born):
-        nbr = neighbours(xy, 2 * NEIGHBOURS)
         pending = list(born.tolist())
         for _ in range(4):  # a newborn whose neighbours are all newborn waits a round
             left = []
@@ -127,11 +141,12 @@ def repair(xy, ids, prev_ids) -> np.ndarray:
     for s in range(n):
         t[s] = i
         i = nxt[i]
-    q = np.unique(np.concatenate(touched)) if touched else np.zeros(0, np.int64)
-    # the dots moved a little too: 2-opt also looks at every dot, but only moves that gain
+    q = np.unique(np.concatenate(touched))
+    # with each touched dot's tour neighbours: their edges changed as well
     pos = np.empty(n, np.int64)
     pos[t] = np.arange(n)
-    K.two_opt(xy, neighbours(xy), t, pos, np.concatenate([q, np.arange(n, dtype=np.int64)]), -1)
+    q = np.unique(np.concatenate([q, t[(pos[q] + 1) % n], t[(pos[q] - 1) % n]]))
+    K.two_opt(xy, np.ascontiguousarray(nbr[:, :NEIGHBOURS]), t, pos, q, -1)
     return t
 
 
