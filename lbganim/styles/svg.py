@@ -2,8 +2,6 @@
 as one path of its dots' bands."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -35,9 +33,3 @@ def line_path(xy, diameter, tour) -> str:
     d = " ".join("M" + " ".join(f"{_f(x)},{_f(y)}" for x, y in band.tolist()) + "Z" for band in v)
     return f'<path fill-rule="nonzero" d="{d}"/>\n'
 
-
-def shape_area(shape) -> float:
-    """Area of a unit shape's polygon (pi/4 for every shape by construction)."""
-    from .shapes import polygon_area
-
-    return abs(sum(polygon_area(c) for c in shape.contours)) if shape.name != "dash" else math.pi / 4
