@@ -105,7 +105,7 @@ def builtin(name: str) -> Shape:
                        [-a, b], [-a, -b], [-b, -b], [-b, -a]], np.float64)]
     elif name == "ring":
         outer = _regular(32, phase=0.0)
-        c = [outer, 0.6 * outer[::-1]]  # the hole wound the other way
+        c = [outer, 0.45 * outer[::-1]]  # the hole (0.45 of the radius) wound the other way
     else:
         raise LbganimError(f"unknown glyph {name!r} (choose from {', '.join(BUILTIN)})")
     return normalised(name, c)
