@@ -20,6 +20,7 @@ class _Layer:
     diameter: np.ndarray
     width: int
     height: int
+    id: np.ndarray | None = None
 
     def __len__(self):
         return len(self.xy)
@@ -160,16 +161,20 @@ class ColourAnimator:
         self.prev_grey = grey_u8
 
     # -- drawing -----------------------------------------------------------------------
-    def layers(self, xy, diameter, ink, width, height) -> list:
+    def layers(self, xy, diameter, ink, width, height, ids=None) -> list:
         ink = np.asarray(ink)
-        return [_Layer(np.asarray(xy)[ink == k], np.asarray(diameter)[ink == k], width, height)
+        return [_Layer(np.asarray(xy)[ink == k], np.asarray(diameter)[ink == k], width, height,
+                       None if ids is None else np.asarray(ids)[ink == k])
                 for k in range(len(self.colours))]
 
-    def raster(self, xy, diameter, ink, width, height, *, scale=1.0, dot_scale=1.0) -> np.ndarray:
+    def raster(self, xy, diameter, ink, width, height, *, scale=1.0, dot_scale=1.0, style=None,
+               ids=None) -> np.ndarray:
         """uint8 (H', W', 3): the dots in their inks, subtractively (:func:`render`)."""
-        return render(self.layers(xy, diameter, ink, width, height), self.inks, scale=scale, dot_scale=dot_scale)
+        return render(self.layers(xy, diameter, ink, width, height, ids), self.inks, scale=scale,
+                      dot_scale=dot_scale, style=style)
 
-    def svg(self, xy, diameter, ink, width, height, *, dot_scale=1.0, title="lbganim colour stipple") -> str:
+    def svg(self, xy, diameter, ink, width, height, *, dot_scale=1.0, title="lbganim colour stipple",
+            style=None, ids=None) -> str:
         """SVG text with one layer per ink (:func:`svg`)."""
-        res = ColourResult(self.layers(xy, diameter, ink, width, height), self.names, self.colours, None)
-        return svg(res, dot_scale=dot_scale, title=title)
+        res = ColourResult(self.layers(xy, diameter, ink, width, height, ids), self.names, self.colours, None)
+        return svg(res, dot_scale=dot_scale, title=title, style=style)
