@@ -92,7 +92,7 @@ def test_each_layer_carries_its_darkness(rng):
         res = _stipple(rgb, colors="cmyk", overlap=overlap)
         for r, cov in zip(res.layers, res.coverage):
             rho = C.compensate(cov) if overlap else cov
-            mass = np.maximum(rho, 0.002).sum()
+            mass = np.maximum(rho, 0.002 / 4).sum()  # the floor is shared by the 4 inks
             assert ink(r.diameter).sum() == pytest.approx(mass, rel=0.03)
 
 

@@ -243,10 +243,16 @@ def coverages(rgb, params: ColourParams, table: PaletteTable | None = None) -> n
 def ink_darkness(coverage, cparams: ColourParams, dparams) -> np.ndarray:
     """The darkness map (float32 (H, W), C-contiguous) an ink's coverage is stippled over:
     raised to the density gamma, through the overlap curve (:func:`compensate`) and
-    floored at the density epsilon."""
+    floored at the density epsilon shared by the inks.
+
+    The floor keeps every cell bounded where an ink has nothing to print; shared by the
+    K inks, white paper gets as many floor dots as a black stipple's, not K times as many
+    (with CMYK's grey replacement, light neutral areas are black alone: a whole epsilon
+    per colour ink there was a speckle of cyan, magenta and yellow dots)."""
     rho = np.power(coverage, np.float32(dparams.gamma)) if dparams.gamma != 1.0 else coverage
     rho = compensate(rho) if cparams.overlap else rho
-    return np.ascontiguousarray(np.maximum(rho, np.float32(dparams.epsilon)), dtype=np.float32)
+    floor = np.float32(dparams.epsilon / len(cparams.inks()))
+    return np.ascontiguousarray(np.maximum(rho, floor), dtype=np.float32)
 
 
 #: coverage that LBG dots reach (rendered, overlaps counted once) for a flat darkness:
