@@ -361,6 +361,19 @@ def read_toml(path) -> dict[str, dict[str, Any]]:
     return data
 
 
+def from_namespace(args, *groups: type[ParamGroup]) -> list[ParamGroup]:
+    """Each group from defaults < the config file ``args.config`` < the flags in ``args``
+    (an argparse namespace whose ``SECTION__NAME`` attributes are None where not given)."""
+    from dataclasses import fields as _fields
+
+    cfg = read_toml(args.config) if getattr(args, "config", None) else {}
+    out = []
+    for g in groups:
+        cli = {f.name: getattr(args, f"{g.section}__{f.name}", None) for f in _fields(g)}
+        out.append(build(g, cfg.get(g.section), cli))
+    return out
+
+
 def build(group: type[ParamGroup], *layers: dict[str, Any] | None) -> ParamGroup:
     """Construct ``group`` from layered dicts, later layers winning; None values are skipped."""
     merged: dict[str, Any] = {}

@@ -100,7 +100,7 @@ def test_a_new_render_replaces_older_points_files(tmp_path):
     base = ["mandelbrot", "--points-dir", str(tmp_path / "p"), "-q", "--resolution", "64x36",
             "--start-width", "0.05"]
     assert main(base + ["--frames", "4"]) == 0
-    assert main(base + ["--frames", "2"]) == 0
+    assert main(base + ["--frames", "2", "--replace"]) == 0  # without it: refused
     assert sorted(f.name for f in (tmp_path / "p").glob("frame_*.npz")) == \
         ["frame_000000.npz", "frame_000001.npz"]
 

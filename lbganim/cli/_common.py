@@ -65,36 +65,42 @@ def add_config(parser):
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
 
 
-def resolve(args, *groups: type[P.ParamGroup]) -> list[P.ParamGroup]:
-    """Build each group from defaults < config file < CLI flags."""
-    cfg = P.read_toml(args.config) if getattr(args, "config", None) else {}
-    out = []
-    for g in groups:
-        cli = {f.name: getattr(args, f"{g.section}__{f.name}", None) for f in fields(g)}
-        out.append(P.build(g, cfg.get(g.section), cli))
-    return out
+resolve = P.from_namespace  # defaults < config file < CLI flags
 
 
 def check_outputs(paths, allowed: dict[str, str]):
-    """Fail early, before any work, on an output extension lbganim cannot write."""
+    """Fail early, before any work, on an output extension lbganim cannot write, a folder
+    name (``x.npz/``), an output that cannot be written, or two that name one file."""
+    from ..io.transaction import refuse_collisions
+
     for p in paths:
+        if os.fspath(p).endswith(("/", os.sep)):
+            raise LbganimError(f"cannot write {p}: it names a folder (ends in /); give a file name")
         ext = Path(p).suffix.lower()
         if ext not in allowed:
             raise LbganimError(f"cannot write {p}: unknown output type {ext or '(none)'} "
                                f"(supported: {', '.join(allowed)})")
         check_writable(p)
+    refuse_collisions((os.fspath(p), [p]) for p in paths)
 
 
 def check_writable(path):
-    """The output's folder must be (or become) a folder and the output not be one."""
-    p = Path(path)
-    if p.is_dir():
-        raise LbganimError(f"cannot write {p}: it is a directory")
-    for parent in p.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise LbganimError(f"cannot write {p}: {parent} is not a directory")
-            break
+    """Before any work: the output can be written (:func:`lbganim.io.transaction.check_writable`)."""
+    from ..io.transaction import check_writable as check
+
+    check(path)
+
+
+def run_sidecar(outputs, no_config_file: bool):
+    """NAME.config.toml beside the first output (None with --no-config-file), checked."""
+    if no_config_file:
+        return None
+    config = sidecar(outputs[0])
+    if len(os.fsencode(config.name)) > 255:
+        raise LbganimError(f"cannot write {config}, the parameters beside {outputs[0]}: its name is too "
+                           "long; shorten the output's name or give --no-config-file")
+    check_writable(config)
+    return config
 
 
 def show_progress(args) -> bool:
@@ -105,70 +111,5 @@ def warn(msg: str):
     print(f"lbganim: warning: {msg}", file=sys.stderr)
 
 
-def _real(p) -> str:
-    return os.path.realpath(os.fspath(p))
-
-
-def refuse_overwrite(outputs, inputs):
-    """Refuse, before any work, an output (sidecars included) that resolves to an input of
-    the same run: the same resolved path, or the same file under another name (a hard
-    link), as ``os.path.samefile`` tells."""
-    by_path, by_inode = {}, {}
-    for i in inputs:
-        if not i:
-            continue
-        by_path.setdefault(_real(i), i)
-        try:
-            st = os.stat(i)
-        except OSError:
-            continue
-        by_inode.setdefault((st.st_dev, st.st_ino), i)
-    for o in outputs:
-        if not o:
-            continue
-        hit = by_path.get(_real(o))
-        if hit is None and by_inode:
-            try:
-                st = os.stat(o)
-            except OSError:
-                st = None
-            if st is not None:
-                hit = by_inode.get((st.st_dev, st.st_ino))
-        if hit is not None:
-            raise LbganimError(f"output {o} would overwrite the input {hit}: choose another output name")
-
-
-def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, what, layers=1):
-    """Before any work on an animation: every file it would write (videos and their
-    sidecars, each frame of a sequence, the points files and their config) must not be an
-    input; the memory of a frame and the dot count must fit.
-
-    ``n_frames`` is how many frames will be written (None: unknown, checked up to 100000);
-    ``layers`` how many inks are stippled (each its own stippler and animation state).
-    """
-    from ..limits import ANIMATE_BYTES_PER_PIXEL, STIPPLE_BYTES_PER_PIXEL, check_dots, check_memory
-    from ..video.pipeline import POINTS_NAME
-
-    n = 100_000 if n_frames is None else int(n_frames) + 16  # a video's count is an estimate
-    inputs = [i for i in inputs if i]
-    folders = {os.path.dirname(_real(i)) for i in inputs}
-    targets = []
-    for o in outputs:
-        if o.kind == "video":
-            check_writable(o.path)
-            check_writable(sidecar(o.path))
-            targets += [o.path, sidecar(o.path)]
-        elif os.path.dirname(_real(o.frame_path(0))) in folders:  # only there can a frame hit
-            targets += [o.frame_path(k) for k in range(n)]
-    if points_dir:
-        pdir = Path(points_dir)
-        targets.append(pdir / "config.toml")
-        if _real(pdir) in folders:
-            targets += [pdir / POINTS_NAME.format(k) for k in range(n)]
-    refuse_overwrite(targets, inputs)
-    w, h = size
-    # the frame and up to 4 queued copies; colour: the inks' coverages and reflectance too
-    raster = (5 * 5 if layers == 1 else 120) * rp.scale ** 2 if outputs else 0
-    check_memory(w * h * (layers * (STIPPLE_BYTES_PER_PIXEL + ANIMATE_BYTES_PER_PIXEL) + raster),
-                 f"a {w}x{h} frame of {what}")
-    check_dots(sp, w, h, None, what=f"a frame of {what}")
+# the checks before any work live in the library (the render job runs them too)
+from ..io.checks import check_animation_run, refuse_overwrite  # noqa: E402,F401

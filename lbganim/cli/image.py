@@ -45,9 +45,7 @@ def run(args) -> int:
     C.check_outputs(args.output, OUTPUTS)
     sp, dp, rp, cp, pp = C.resolve(args, P.StippleParams, P.DensityParams, P.RenderParams,
                                    ColourParams, PlotterParams)
-    config_out = None if args.no_config_file else C.sidecar(args.output[0])
-    if config_out is not None:
-        C.check_writable(config_out)
+    config_out = C.run_sidecar(args.output, args.no_config_file)
     C.refuse_overwrite(args.output + [config_out], [args.input, sp.size_map, args.config])
     if pp.plotter:
         from ..plotter.svg import parse_page
@@ -77,8 +75,11 @@ def run(args) -> int:
     res = st.run(callback=bar.update if bar else None)
     if bar:
         bar.close()
-    write_outputs(res, args.output, rp, args.input, plotter=pp, quiet=args.quiet)
-    save_config(args, [sp, dp, rp, cp, pp])
+    from ..io.transaction import Transaction
+
+    with Transaction(args.output, config=config_out):  # all outputs or none, the config last
+        write_outputs(res, args.output, rp, args.input, plotter=pp, quiet=args.quiet)
+        save_config(args, [sp, dp, rp, cp, pp])
     if not args.quiet:
         print(f"{len(res)} dots, {len(res.history)} iterations -> {', '.join(args.output)}")
     return 0
@@ -147,10 +148,8 @@ def _progress(args, sp):
 
 def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int:
     """``lbganim image`` with colour inks: all outputs of every ink."""
-    from ..colour import gamut_warning, render, save_points, stipple_colour, svg
+    from ..colour import gamut_warning, stipple_colour
     from ..io.image import to_rgb
-    from ..io.atomic import write_text
-    from ..io.sinks import write_png
     from ..warmup import warmup
 
     img = D.read_image(args.input, work_per_pixel=3 * work_per_pixel)  # three or four inks
@@ -167,6 +166,22 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
     res = stipple_colour(rgb, cp, sp, dp, callback=bar.update if bar else None)
     if bar:
         bar.close()
+    from ..io.transaction import Transaction
+
+    with Transaction(args.output, config=C.run_sidecar(args.output, args.no_config_file)):
+        _write_colour(args, res, rp, pp)
+        save_config(args, [sp, dp, rp, cp, pp])
+    if not args.quiet:
+        counts = ", ".join(f"{n} {len(r)}" for n, r in zip(res.names, res.layers))
+        print(f"dots per ink: {counts} -> {', '.join(args.output)}")
+    return 0
+
+
+def _write_colour(args, res, rp, pp):
+    from ..colour import render, save_points, svg
+    from ..io.atomic import write_text
+    from ..io.sinks import write_png
+
     for out in args.output:
         ext = Path(out).suffix.lower()
         if ext == ".png":
@@ -187,11 +202,6 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
             save_points(out, res)
         else:  # check_outputs ran first
             raise LbganimError(f"unknown output type {ext}")
-    save_config(args, [sp, dp, rp, cp, pp])
-    if not args.quiet:
-        counts = ", ".join(f"{n} {len(r)}" for n, r in zip(res.names, res.layers))
-        print(f"dots per ink: {counts} -> {', '.join(args.output)}")
-    return 0
 
 
 # -- video ------------------------------------------------------------------------------

@@ -51,12 +51,14 @@ def run(args) -> int:
     sp = _zoom_size_default(args, sp)
     w, h = mp.size()
     C.check_animation_run(outputs, args.points_dir, mp.frames, [sp.size_map, args.config], sp, rp,
-                          (w, h), "the zoom")
+                          (w, h), "the zoom", density_out=args.density_out)
+    if args.resume and args.replace:
+        raise LbganimError("give --resume or --replace, not both")
     config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
     warmup()
     stats = render_animation(
         zoom_frames(mp), zoom_animator(mp, sp, ap), outputs, fps=mp.fps, size=(w, h),
-        points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
+        points_dir=args.points_dir, resume=args.resume, replace=args.replace, render=rp, config_text=config,
         total=mp.frames, progress=C.show_progress(args), label="zoom", density_out=args.density_out)
     if not args.quiet:
         print_summary(stats, outputs, args.points_dir)

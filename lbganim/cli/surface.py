@@ -67,8 +67,7 @@ def run(args) -> int:
     if sp.density not in ("uniform", "curvature"):
         read.append(sp.density)
     C.refuse_overwrite(written, read)
-    if not args.no_config_file:
-        C.check_writable(C.sidecar(args.output[0]))
+    config_out = C.run_sidecar(args.output, args.no_config_file)
     t0 = time.perf_counter()
     values = SP.density_values(sp)
     mesh, fixed, values = SP.load_input(args.input, height_field=args.height_field,
@@ -84,6 +83,25 @@ def run(args) -> int:
     out = SP.remesh(mesh, sp, values=values, callback=bar.update if bar else None)
     if bar:
         bar.close()
+    from ..io.transaction import Transaction
+
+    with Transaction(args.output, config=config_out):  # all outputs or none, the config last
+        elapsed = _write(args, out, sp, t0)
+    if not args.quiet:
+        r = out.report
+        h = out.points.history
+        print(f"{len(out.V)} points, {len(out.F)} triangles, {len(h)} iterations "
+              f"({out.points.lbg_iterations} split/remove), {elapsed:.2f} s; boundary edges "
+              f"{r['boundary_edges']}, non-manifold edges {r['nonmanifold_edges']}, Euler "
+              f"characteristic {r['euler']} (input {mesh.euler()}) -> {', '.join(args.output)}")
+        print(format_table({"remesh": table1(out.V, out.F)}))
+    return 0
+
+
+def _write(args, out, sp, t0) -> float:
+    """Every output and the config (inside the run's transaction); the seconds of the work."""
+    from ..surface import pipeline as SP
+
     for o in args.output:
         ext = Path(o).suffix.lower()
         if ext in MESH_OUTPUTS:
@@ -102,15 +120,7 @@ def run(args) -> int:
         src = args.input or f"--height-field {args.height_field} --height {args.height}"
         write_text(C.sidecar(args.output[0]),
                    P.to_toml([sp], header=f"lbganim surface {src}"))
-    if not args.quiet:
-        r = out.report
-        h = out.points.history
-        print(f"{len(out.V)} points, {len(out.F)} triangles, {len(h)} iterations "
-              f"({out.points.lbg_iterations} split/remove), {elapsed:.2f} s; boundary edges "
-              f"{r['boundary_edges']}, non-manifold edges {r['nonmanifold_edges']}, Euler "
-              f"characteristic {r['euler']} (input {mesh.euler()}) -> {', '.join(args.output)}")
-        print(format_table({"remesh": table1(out.V, out.F)}))
-    return 0
+    return elapsed
 
 
 def _preview(path, out, args):

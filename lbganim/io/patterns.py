@@ -74,6 +74,18 @@ class FramePattern:
         out.append(name[pos:].replace("{", "{{").replace("}", "}}"))
         return cls(Path(head or "."), "".join(out))
 
+    def matches(self, name: str) -> bool:
+        """Whether ``name`` is a file name of this sequence (its frame number any number)."""
+        import string
+
+        parts = list(string.Formatter().parse(self.name_format))
+        rx = ""
+        for literal, field, spec, _ in parts:
+            rx += re.escape(literal)
+            if field is not None:  # the one frame field: digits, padded by the usual specs
+                rx += r"[ +-]?\d+" if re.fullmatch(r"[0 +-]?\d*d?", spec or "") else r".+?"
+        return re.fullmatch(rx, name) is not None
+
     def name(self, index: int) -> str:
         return self.name_format.format(index)
 

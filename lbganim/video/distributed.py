@@ -31,12 +31,7 @@ inside tasks, which run in Dask workers).
 """
 from __future__ import annotations
 
-import atexit
 import contextlib
-import logging
-import shutil
-import signal
-import subprocess
 import threading
 import time
 import uuid
@@ -46,30 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LbganimError
+from .assemble import assemble, concat_segments, count_frames, encode_from_points  # noqa: F401 - its API
+from .cluster import DASK_CONFIG, connect  # noqa: F401 - its API
 from .forkserver import FORKSERVER_PRELOAD, prestart_local_workers, require_dask  # noqa: F401
 from .pipeline import POINTS_NAME, Output
+from .job import Groups
 from .shots import Shot, shots_from_cuts
 
 #: Dask event topic on which shot tasks report finished frames
 PROGRESS_TOPIC = "lbganim-frame"
-#: Dask settings of the clusters and clients made here. Each shot task runs for many seconds,
-#: so Dask's diagnostics need not poll many times a second: with its defaults an idle
-#: LocalCluster(2) with its client costs 0.075 CPU-s/s of this 2-core machine (the worker's
-#: 10 ms stack sampler of the running task, 20 ms event-loop ticks, 100 ms memory and
-#: 500 ms system monitors), 0.018 with these (measured, 20 s idle).
-DASK_CONFIG = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "5s",
-    "distributed.worker.memory.monitor-interval": "1s",
-    "distributed.client.scheduler-info-interval": "10s",
-    # a local cluster's scheduler gives a worker its next shot when it is free, not one
-    # ahead (Dask's default 1.1 rounds up to two tasks per one-thread worker): the order
-    # of the shots by their work (render_jobs) is then the order they are taken in
-    "distributed.scheduler.worker-saturation": 1.0,
-    # no MALLOC_TRIM_THRESHOLD_ in local workers (see _set_threads)
-    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-}
 SEGMENT_DIR = "segments"
 _CONCAT_EXT = (".mp4", ".m4v", ".mov", ".mkv")
 
@@ -95,8 +75,12 @@ class Job:
     keep_points: bool
     work: str
     config_text: str
-    params: tuple  # (AnimateParams, StippleParams, DensityParams, RenderParams[, ColourParams])
+    params: Groups  # the parameter groups by name (a tuple of them is taken in their order)
     token: str = ""  # the render's id (set by render_jobs): its tasks hold its lease
+
+    def __post_init__(self):
+        if not isinstance(self.params, Groups):
+            object.__setattr__(self, "params", Groups(*self.params))
 
     @property
     def lease(self) -> Path:
@@ -182,7 +166,7 @@ def scan(job: Job) -> tuple[list[int], int, list[float]]:
     from ..io.frames import open_source
     from .shots import detect_cuts
 
-    ap, sp, dp = job.params[:3]
+    ap, sp, dp = job.params.animate, job.params.stipple, job.params.density
     anim = Animator(sp, dp, ap, flow=None)  # only for its grey conversion (colour's too)
     ink = []
 
@@ -219,7 +203,7 @@ def shot_cost(job: Job, shot: Shot, ink) -> float:
     time grows with its dots (measured: 9.7-11.1 ms per thousand dots and frame over the
     benchmark's shots, whose darkness differs 1.6x), so a short dark shot can outweigh a
     long light one."""
-    sp = job.params[1]
+    sp = job.params.stipple
     d = sp.size if sp.size_model == "constant" else 0.5 * (sp.size_min + sp.size_max)
     frames = np.asarray(ink[shot.first:shot.end], np.float64)
     dots = np.full(shot.count, float(sp.points)) if sp.points else frames / (np.pi * d * d / 4.0)
@@ -256,7 +240,7 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
     check_lease(job)
     _set_threads(threads)
     warmup()
-    ap, sp, dp, rp = job.params[:4]
+    ap, rp = job.params.animate, job.params.render
     attempt = uuid.uuid4().hex[:12]
     segments = {k: str(job.segment(k, shot, attempt)) for k in range(len(job.videos)) if job.segmented(k)}
     outputs = [Output("video", p) for p in segments.values()]
@@ -270,7 +254,8 @@ def render_shot(job: Job, shot: Shot, threads: int = 1) -> dict:
                                f"from {job.size}")
         stats = render_animation(src, make_animator(job.params, make_flow(ap.flow, scale=ap.flow_scale)),
                                  outputs, fps=job.fps, size=job.size, points_dir=job.points_dir,
-                                 resume=True, render=rp, first=shot.first, on_frame=report,
+                                 resume=True, own_folders=False, render=rp, first=shot.first,
+                                 on_frame=report,
                                  before_write=lambda n: check_lease(job, n))
     check_lease(job)
     got = stats.frames + stats.resumed
@@ -291,138 +276,6 @@ def _reporter(name: str):
     except (ImportError, ValueError):
         return None
     return lambda n: worker.log_event(PROGRESS_TOPIC, [name, int(n)])
-
-
-# --------------------------------------------------------------------------------------------------
-# the cluster
-# --------------------------------------------------------------------------------------------------
-
-@contextlib.contextmanager
-def connect(*, workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
-    """A Dask client: a new local cluster of ``workers`` processes, or an existing
-    cluster's scheduler at ``scheduler`` (e.g. ``tcp://host:8786``)."""
-    require_dask()
-    import dask
-    import distributed
-
-    cluster = None
-    try:
-        if scheduler:
-            try:
-                # a malformed address (unknown scheme, no port) is refused here: a Client
-                # that fails in its constructor prints a traceback when it is collected
-                distributed.comm.resolve_address(scheduler)
-                with dask.config.set(DASK_CONFIG):
-                    client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
-            except (OSError, TimeoutError, ValueError, TypeError) as e:
-                msg = str(e).strip().splitlines()
-                raise LbganimError(f"cannot reach the Dask scheduler at {scheduler}"
-                                   f"{': ' + msg[0] if msg else ''}") from None
-        else:
-            cluster = _local_cluster(workers)
-            with dask.config.set(DASK_CONFIG):
-                client = distributed.Client(cluster, set_as_default=False)
-    except BaseException:
-        if cluster is not None:
-            cluster.close()
-        raise
-    try:
-        yield client
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-def _local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded worker processes whose processes never
-    see Ctrl-C, started so that Ctrl-C stops this process at once.
-
-    Ctrl-C reaches the terminal's whole process group: the workers must leave it to this
-    process, which stops the render and closes the cluster with one line instead of a
-    traceback from every worker. So the cluster is started on a thread that blocks SIGINT;
-    the threads it creates (the event loop, the process starters) and the processes they
-    spawn inherit the blocked mask across exec, while this thread keeps receiving it. A
-    Ctrl-C during the start (a few seconds: every worker imports Dask) kills the worker
-    processes started so far and raises KeyboardInterrupt here; the starting thread is
-    abandoned (a daemon; its logs silenced).
-    """
-    from multiprocessing import resource_tracker
-
-    import dask
-    import distributed
-    import psutil
-
-    box: dict = {}
-
-    def start():
-        try:
-            # one single-threaded worker process per shot in flight; the scheduler's HTTP
-            # server on a free port (8787 may be another cluster's: no warning about it). Its
-            # processes log nothing below CRITICAL: a failed task reaches the command as its
-            # error (one line), and a worker's heartbeat that meets the closed scheduler of a
-            # stopped render would add an ERROR and a traceback to the command's one line
-            with dask.config.set(DASK_CONFIG | _start_method()):
-                box["cluster"] = distributed.LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=":0", silence_logs=logging.CRITICAL)
-        except BaseException as e:  # noqa: BLE001 - re-raised on the calling thread
-            box["error"] = e
-
-    # multiprocessing starts its resource tracker with SIGINT blocked, then unblocks
-    # SIGINT in the calling thread: started here, it leaves the cluster's threads alone
-    resource_tracker.ensure_running()
-    me = psutil.Process()
-    before = {p.pid for p in me.children(recursive=True)}
-    known = set(distributed.SpecCluster._instances)
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        thread = threading.Thread(target=start, name="lbganim-cluster-start", daemon=True)
-        thread.start()
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-    try:
-        while thread.is_alive():
-            thread.join(0.05)
-    except BaseException:
-        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
-        # the half-started cluster is not closed at exit (Dask would wait for it), and its
-        # worker processes, those started so far and any the thread starts yet, are killed
-        for c in list(distributed.SpecCluster._instances):
-            if c not in known:
-                distributed.SpecCluster._instances.discard(c)
-
-        def kill_new():
-            for p in me.children(recursive=True):
-                if p.pid not in before:
-                    with contextlib.suppress(psutil.Error):
-                        p.kill()
-
-        kill_new()
-        atexit.register(kill_new)
-        raise
-    if "error" in box:
-        raise box["error"]
-    return box["cluster"]
-
-
-def _start_method() -> dict:
-    """Dask's setting for how a local cluster's nannies start their workers: forked from a
-    forkserver that has imported :data:`FORKSERVER_PRELOAD` (spawned where there is none)."""
-    import multiprocessing
-
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return {}
-    from distributed.utils import get_mp_context
-
-    setting = {"distributed.worker.multiprocessing-method": "forkserver"}
-    import dask
-
-    with dask.config.set(setting):
-        get_mp_context()  # Dask sets its preload once; this one replaces it
-    # (no effect once this process's forkserver runs: it keeps what it imported)
-    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
-    return setting
 
 
 # --------------------------------------------------------------------------------------------------
@@ -609,97 +462,3 @@ class _Progress:
     def close(self):
         if self.bar is not None:
             self.bar.close()
-
-
-# --------------------------------------------------------------------------------------------------
-# assembly
-# --------------------------------------------------------------------------------------------------
-
-def assemble(job: Job, shots: list[Shot], segments: dict) -> list[bool]:
-    """Write each video output of ``job`` from its segments (``segments``: (output, shot's
-    first frame) -> file), or from its points files; then remove the work folder. Returns,
-    per video output, whether it was joined without re-encoding."""
-    joined = []
-    n = shots[-1].end if shots else 0
-    for k, o in enumerate(job.videos):
-        ok = job.segmented(k) and concat_segments([segments[k, s.first] for s in shots], o.path, n)
-        if not ok:
-            encode_from_points(job, o, n)
-        joined.append(ok)
-    shutil.rmtree(job.work, ignore_errors=True)
-    return joined
-
-
-def concat_segments(segments, path, n_frames: int) -> bool:
-    """Join video segments into ``path`` without re-encoding (ffmpeg's concat demuxer).
-
-    False (and ``path`` untouched) if ffmpeg fails or the result has not ``n_frames`` frames.
-    """
-    import imageio_ffmpeg
-
-    from ..io.atomic import atomic_path
-
-    path = Path(path)
-    listing = Path(segments[0]).parent / f"concat-{uuid.uuid4().hex[:8]}.txt"
-    # the demuxer's quoting: a ' inside a quoted name is written '\''
-    listing.write_text("".join("file '" + str(Path(s).resolve()).replace("'", "'\\''") + "'\n"
-                               for s in segments))
-    fmt = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}[path.suffix.lower()]
-    try:
-        with atomic_path(path) as tmp:
-            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostats", "-loglevel", "error",
-                   "-y", "-f", "concat", "-safe", "0", "-i", str(listing), "-map", "0:v", "-c", "copy"]
-            if fmt in ("mp4", "mov"):
-                cmd += ["-movflags", "+faststart"]
-            # the frames written, from ffmpeg's own progress report: a second ffmpeg run to
-            # count them cost 0.3 s at the end of every parallel render (measured)
-            cmd += ["-progress", "pipe:1", "-f", fmt, "file:" + str(tmp)]
-            p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True)
-            if p.returncode != 0 or _progress_frames(p.stdout, tmp) != n_frames:
-                raise _NotJoined
-    except _NotJoined:
-        return False
-    finally:
-        listing.unlink(missing_ok=True)
-    return True
-
-
-class _NotJoined(Exception):
-    pass
-
-
-def _progress_frames(report: bytes, path) -> int:
-    """Frames written, the last ``frame=`` of an ffmpeg ``-progress`` report (counted in
-    ``path`` when the report has none)."""
-    lines = [ln for ln in report.decode("ascii", "replace").splitlines() if ln.startswith("frame=")]
-    try:
-        return int(lines[-1].split("=", 1)[1])
-    except (IndexError, ValueError):
-        return count_frames(path)
-
-
-def count_frames(path) -> int:
-    """Video frames in a file, counted by ffmpeg without decoding."""
-    import imageio_ffmpeg
-
-    try:
-        return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
-    except (RuntimeError, OSError, ValueError):
-        return -1
-
-
-def encode_from_points(job: Job, output: Output, n_frames: int):
-    """Render frames 0..n-1 from the points files and encode them (the sequential way:
-    the same frame writer, drawing and encoder settings)."""
-    from ..io.points import load_points
-    from .pipeline import FrameWriter, make_animator
-
-    writer = FrameWriter([output], make_animator(job.params, None), fps=job.fps, size=job.size,
-                         render=job.params[3])
-    try:
-        for n in range(n_frames):
-            writer.write(n, load_points(Path(job.points_dir) / POINTS_NAME.format(n)))
-        writer.close()
-    except BaseException:
-        writer.abort()
-        raise

@@ -150,7 +150,8 @@ class _Ahead:
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
                      render=None, config_text=None, total=None, progress=False,
                      label="frames", first=0, on_frame=None, prefetch: int = PREFETCH,
-                     density_out=None, before_write=None) -> RenderStats:
+                     density_out=None, before_write=None, replace=False, own_folders=True,
+                     cancel=None) -> RenderStats:
     """Stipple ``frames`` and write every output.
 
     Parameters
@@ -173,99 +174,177 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
     prefetch : frames prepared ahead on a worker thread (0: in turn, on this thread).
     density_out : a PNG sequence pattern (``dir/%06d.png``): each frame's density as a grey
         image (black = full ink), the picture the dots are fitted to.
+    replace : folders of frames (sequences, ``points_dir``, ``density_out``) that hold
+        another run's frames are emptied of them first; without it (and without ``resume``)
+        such a folder is refused before any work (:func:`lbganim.io.transaction.claim_folders`).
+    own_folders : False for a shot of a parallel render: the render that runs it has claimed
+        the folders and marks them finished.
+    cancel : called before each frame; a true answer stops the render (:class:`Cancelled`).
+
+    Every video and the config beside it are committed together when the render ends
+    well (:class:`lbganim.io.transaction.Transaction`); an error or a stop leaves them as
+    they were, and the folders of frames keep their finished frames, marked unfinished.
     """
+    from ..io.transaction import Transaction
     from ..params import RenderParams
 
     rp = render or RenderParams()
-    w, h = size
-    dens = _density_output(density_out)
+    dens = density_output(density_out)
     pdir = Path(points_dir) if points_dir else None
     done = _resume_point(pdir, outputs, first, config_text) if resume else 0
-    _start_files(pdir, outputs, resume, config_text)
-    writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
-    stats = RenderStats()
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    folders = frame_folders(pdir, outputs, dens)
+    if own_folders:
+        from ..io.transaction import claim_folders
 
-        bar = tqdm(total=total, unit="frame", desc=label, dynamic_ncols=True)
-    t_start = time.perf_counter()
-    from .animate import prepare_frames
+        claim_folders(folders, resume=resume, replace=replace, config_text=config_text)
+    if pdir is not None:
+        pdir.mkdir(parents=True, exist_ok=True)
+        if config_text is not None and own_folders:
+            write_text(pdir / "config.toml", config_text)
+    videos = [o.path for o in outputs if o.kind == "video"]
+    sidecars = list(dict.fromkeys(sidecar(v) for v in videos)) if config_text is not None else []
+    with Transaction(videos + sidecars):  # the configs after the videos they describe
+        stats = _FrameLoop(frames, animator, outputs, dens, pdir, rp, size=size, fps=fps, done=done,
+                           first=first, before_write=before_write, on_frame=on_frame,
+                           cancel=cancel).run(progress=progress, total=total, label=label,
+                                              prefetch=prefetch)
+        for c in sidecars:
+            write_text(c, config_text)
+    if own_folders:
+        from ..io.transaction import finish_folders
 
-    # density and flow depend on the frames alone, so they are computed ahead
-    frames = prepare_frames(frames, animator)
-    ahead = _Ahead(frames, prefetch) if prefetch > 0 else None
-    frames = ahead if ahead is not None else frames
-    n_started = None
-    try:
-        while True:
-            t0 = time.perf_counter()
-            try:
-                index, frame = next(frames)
-            except StopIteration:
-                break
-            # decoding or fractal, density, flow (with prefetch: the wait for them)
-            stats.add({"source": time.perf_counter() - t0})
-            n = first + stats.frames + stats.resumed
-            n_started = n
-            if dens is not None and not (n < done and dens.frame_path(n).exists()):
-                # black = full ink: 1 - density, quantised
-                _write_png(dens.frame_path(n), np.rint((1.0 - frame.rho) * 255.0).astype(np.uint8))
-            if n < done:
-                # finished by an earlier run: re-encode from its points file
-                dots = load_points(pdir / POINTS_NAME.format(n))
-                if n == done - 1:
-                    animator.restore(dots, frame.grey_u8, w, h)
-                stats.resumed += 1
-                cut = False
-            else:
-                fr = animator.frame(index, prepared=frame)
-                res = fr.result
-                dots = dict(xy=res.xy, diameter=res.diameter, id=res.id, ink=getattr(res, "ink", None))
-                stats.frames += 1
-                stats.cuts += int(fr.cut)
-                stats.add(fr.timings)
-                cut = fr.cut
-                if before_write is not None:
-                    before_write(n)
-                if pdir is not None:
-                    save_points(pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
-                                w, h, frame=n, **animator.state())
-            t0 = time.perf_counter()
-            stats.points.append(len(dots["xy"]))
-            writer.write(n, dots)
-            stats.add({"render+encode": time.perf_counter() - t0})
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"dots {len(dots['xy'])}" + ("  cut" if cut else ""))
-            if on_frame is not None:
-                on_frame(n)
-        t0 = time.perf_counter()
-        writer.close()
-        stats.add({"render+encode": time.perf_counter() - t0})
-    except BaseException:
-        writer.abort()
-        if n_started is not None:
-            # a stop signal can land inside tempfile.mkstemp, before atomic_path may clean up:
-            # this frame's temporaries go here, once nothing writes any more
-            from ..io.atomic import remove_leftovers
-
-            remove_leftovers([p for p in (pdir / POINTS_NAME.format(n_started) if pdir else None,
-                                          dens.frame_path(n_started) if dens is not None else None)
-                              if p is not None] + [o.frame_path(n_started) for o in writer.seqs])
-        raise
-    finally:
-        if ahead is not None:
-            ahead.close()
-        if bar is not None:
-            bar.close()
-    stats.seconds = time.perf_counter() - t_start
-    if stats.frames + stats.resumed == 0:
-        raise LbganimError("the source gave no frames")
+        finish_folders([f for f, _, _ in folders], config_text)
     return stats
 
 
-def _density_output(density_out) -> Output | None:
+class Cancelled(LbganimError):
+    """A render stopped because its ``cancel`` callback asked for it."""
+
+
+def frame_folders(pdir, outputs, dens=None) -> list:
+    """(folder, match, what) of every folder of frames a render writes: the sequences, the
+    density sequence, the points folder (for :func:`lbganim.io.transaction.claim_folders`)."""
+    import re
+
+    from ..io.patterns import FramePattern
+
+    out = []
+    for o in list(outputs) + ([dens] if dens is not None else []):
+        if o.kind != "video":
+            pat = FramePattern.parse(o.path)
+            out.append((pat.folder, pat.matches, o.path))
+    if pdir is not None:
+        out.append((Path(pdir), re.compile(r"frame_\d+\.npz").fullmatch, f"--points-dir {pdir}"))
+    return out
+
+
+class _FrameLoop:
+    """The frame loop of one render: each frame stippled (or, before ``done``, re-read from
+    its points file), its points file, density and output files written; on an error or a
+    stop, the frame under way leaves nothing behind."""
+
+    def __init__(self, frames, animator, outputs, dens, pdir, rp, *, size, fps, done, first,
+                 before_write, on_frame, cancel):
+        self.frames, self.animator, self.dens, self.pdir = frames, animator, dens, pdir
+        self.size, self.done, self.first = size, done, first
+        self.before_write, self.on_frame, self.cancel = before_write, on_frame, cancel
+        self.writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
+        self.stats = RenderStats()
+
+    def run(self, *, progress, total, label, prefetch) -> RenderStats:
+        stats = self.stats
+        bar = None
+        ahead = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="frame", desc=label, dynamic_ncols=True)
+        t_start = time.perf_counter()
+        from .animate import prepare_frames
+
+        n_started = None
+        try:
+            # density and flow depend on the frames alone, so they are computed ahead
+            frames = prepare_frames(self.frames, self.animator)
+            ahead = _Ahead(frames, prefetch) if prefetch > 0 else None
+            frames = ahead if ahead is not None else frames
+            while True:
+                if self.cancel is not None and self.cancel():
+                    raise Cancelled("the render was cancelled")
+                t0 = time.perf_counter()
+                try:
+                    index, frame = next(frames)
+                except StopIteration:
+                    break
+                # decoding or fractal, density, flow (with prefetch: the wait for them)
+                stats.add({"source": time.perf_counter() - t0})
+                n = n_started = self.first + stats.frames + stats.resumed
+                dots, cut = self.frame(n, index, frame)
+                t0 = time.perf_counter()
+                stats.points.append(len(dots["xy"]))
+                self.writer.write(n, dots)
+                stats.add({"render+encode": time.perf_counter() - t0})
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"dots {len(dots['xy'])}" + ("  cut" if cut else ""))
+                if self.on_frame is not None:
+                    self.on_frame(n)
+            t0 = time.perf_counter()
+            self.writer.close()
+            stats.add({"render+encode": time.perf_counter() - t0})
+        except BaseException:
+            self.writer.abort()
+            if n_started is not None:
+                self.remove_temporaries(n_started)
+            raise
+        finally:
+            if ahead is not None:
+                ahead.close()
+            if bar is not None:
+                bar.close()
+        stats.seconds = time.perf_counter() - t_start
+        if stats.frames + stats.resumed == 0:
+            raise LbganimError("the source gave no frames")
+        return stats
+
+    def frame(self, n, index, frame):
+        """Frame ``n``'s dots and whether it is a cut; its points and density files written."""
+        stats, pdir, dens, animator = self.stats, self.pdir, self.dens, self.animator
+        w, h = self.size
+        if dens is not None and not (n < self.done and dens.frame_path(n).exists()):
+            # black = full ink: 1 - density, quantised
+            _write_png(dens.frame_path(n), np.rint((1.0 - frame.rho) * 255.0).astype(np.uint8))
+        if n < self.done:
+            # finished by an earlier run: re-encode from its points file
+            dots = load_points(pdir / POINTS_NAME.format(n))
+            if n == self.done - 1:
+                animator.restore(dots, frame.grey_u8, w, h)
+            stats.resumed += 1
+            return dots, False
+        fr = animator.frame(index, prepared=frame)
+        res = fr.result
+        dots = dict(xy=res.xy, diameter=res.diameter, id=res.id, ink=getattr(res, "ink", None))
+        stats.frames += 1
+        stats.cuts += int(fr.cut)
+        stats.add(fr.timings)
+        if self.before_write is not None:
+            self.before_write(n)
+        if pdir is not None:
+            save_points(pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
+                        w, h, frame=n, **animator.state())
+        return dots, fr.cut
+
+    def remove_temporaries(self, n):
+        """A stop signal can land inside tempfile.mkstemp, before atomic_path may clean up:
+        frame ``n``'s temporaries go here, once nothing writes any more."""
+        from ..io.atomic import remove_leftovers
+
+        remove_leftovers([p for p in (self.pdir / POINTS_NAME.format(n) if self.pdir else None,
+                                      self.dens.frame_path(n) if self.dens is not None else None)
+                          if p is not None] + [o.frame_path(n) for o in self.writer.seqs])
+
+
+def density_output(density_out) -> Output | None:
     """The --density-out PNG sequence, checked before any work."""
     if density_out is None:
         return None
@@ -300,21 +379,6 @@ def _resume_point(pdir: Path | None, outputs, first: int, config_text) -> int:
                         for p in ([o.path, sidecar(o.path)] if o.kind == "video"
                                   else [o.frame_path(k) for k in last])])
     return done
-
-
-def _start_files(pdir: Path | None, outputs, resume: bool, config_text) -> None:
-    """The points folder (a new render empties it, so it never mixes two renders) and the
-    configs saved beside the points and the videos."""
-    if pdir is not None:
-        pdir.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            for old in pdir.glob("frame_*.npz"):
-                old.unlink()
-        if config_text is not None:
-            write_text(pdir / "config.toml", config_text)
-    for o in outputs:
-        if o.kind == "video" and config_text is not None:
-            write_text(sidecar(o.path), config_text)
 
 
 class FrameWriter:
@@ -381,7 +445,7 @@ def make_animator(groups, flow):
     :class:`~lbganim.video.animate.Animator` per ink sharing one flow
     (:class:`lbganim.colour.ColourAnimator`)."""
     ap, sp, dp = groups[:3]
-    cp = groups[4] if len(groups) > 4 else None
+    cp = groups[4] if len(groups) > 4 else None  # a Groups record, or a list of groups
     if cp is not None and cp.is_colour:
         from ..colour import ColourAnimator
 
