@@ -85,8 +85,9 @@ def assert_same_points(ref: Path, got: Path, n: int):
 
 
 def assert_same_files(ref: Path, got: Path, n: int):
+    # the frames, and beside them the folder's run marker (.lbganim-run.toml), the same too
     files = sorted(p.name for p in ref.iterdir())
-    assert len(files) == n and files == sorted(p.name for p in got.iterdir())
+    assert len(files) == n + 1 and files == sorted(p.name for p in got.iterdir())
     for f in files:
         assert (ref / f).read_bytes() == (got / f).read_bytes(), f
 
@@ -452,7 +453,8 @@ def test_stopped_parallel_render_leaves_no_work_files(tmp_path, sig, group):
     err = proc.communicate(timeout=90)[1]
     assert proc.returncode == 128 + sig, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
-    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+    # a stopped render of a new video leaves no video and no config
+    assert sorted(p.name for p in out.iterdir()) == [], list(out.rglob("*"))
 
 
 def test_ctrl_c_while_the_cluster_starts(tmp_path):
@@ -492,7 +494,8 @@ def test_ctrl_c_while_the_cluster_starts(tmp_path):
             break
         time.sleep(0.1)
     assert left == []
-    assert sorted(p.name for p in out.iterdir()) == ["a.config.toml"], list(out.rglob("*"))
+    # a stopped render of a new video leaves no video and no config
+    assert sorted(p.name for p in out.iterdir()) == [], list(out.rglob("*"))
 
 
 def _group_of(p):

@@ -244,28 +244,40 @@ def test_full_disk_names_the_users_path(capsys, png, tmp_path, monkeypatch):
 
 # -- animations: single files at the end, folders of frames claimed --------------------------
 
-def test_stopped_video_keeps_the_old_video_and_config(capsys, frames, tmp_path, monkeypatch):
+@pytest.mark.parametrize("stop_at", [0, 2, 3, "close", "config"])
+def test_stopped_video_keeps_the_old_video_and_config(capsys, frames, tmp_path, monkeypatch, stop_at):
+    """A stop at a frame, while the video is finished, or while the config is written: the
+    video and its config stay the old run's; the replaced sequence holds only new frames."""
     out = tmp_path / "o"
     argv = ["video", frames, "-o", out / "k.mp4", "-o", f"{out}/seq/%04d.png", *FAST]
     assert run(capsys, *argv)[0] == 0
     old = snapshot(out / "k.mp4", out / "k.config.toml")
+    from lbganim.io import atomic
     from lbganim.video import pipeline
 
-    real = pipeline._FrameLoop.frame
+    if stop_at == "close":
+        monkeypatch.setattr(pipeline.FrameWriter, "close", lambda self: (_ for _ in ()).throw(Boom))
+    elif stop_at == "config":
+        real_write = atomic.write_text
+        monkeypatch.setattr(pipeline, "write_text", lambda p, t: (_ for _ in ()).throw(Boom)
+                            if str(p).endswith("k.config.toml") else real_write(p, t))
+    else:
+        real = pipeline._FrameLoop.frame
 
-    def frame(self, n, *a):
-        if n == 2:
-            raise Boom
-        return real(self, n, *a)
+        def frame(self, n, *a):
+            if n == stop_at:
+                raise Boom
+            return real(self, n, *a)
 
-    monkeypatch.setattr(pipeline._FrameLoop, "frame", frame)
+        monkeypatch.setattr(pipeline._FrameLoop, "frame", frame)
     with pytest.raises(Boom):
         main([str(a) for a in argv + ["--seed", "3", "--replace"]])
     assert snapshot(out / "k.mp4", out / "k.config.toml") == old
     # the sequence was replaced: the old frames went first, the new finished ones stay,
     # marked unfinished
+    n = 4 if isinstance(stop_at, str) else stop_at
     assert sorted(p.name for p in (out / "seq").iterdir() if not p.name.startswith(".")) == \
-        ["0000.png", "0001.png"]
+        [f"{k:04d}.png" for k in range(n)]
     assert T.read_marker(out / "seq")["finished"] is False
     no_part_files(tmp_path)
 

@@ -186,7 +186,8 @@ def test_video_gif_png_svg_outputs(render, clip):
         assert len(circles) == len(p["id"])
         cx = np.array(sorted(float(c.get("cx")) for c in circles))
         assert np.allclose(cx, np.sort(p["xy"][:, 0]), atol=1e-3)
-    assert len(os.listdir(render / "png")) == N and len(os.listdir(render / "svg")) == N
+    # the frames and the folder's run marker (.lbganim-run.toml)
+    assert len(os.listdir(render / "png")) == N + 1 and len(os.listdir(render / "svg")) == N + 1
     assert not leftovers(render)
 
 
@@ -276,7 +277,7 @@ def test_interrupt_then_resume_equals_uninterrupted(render, clip, tmp_path, caps
     assert rc == 130 and "interrupted" in err and "Traceback" not in err
     monkeypatch.undo()
     assert points_files(b / "pts") == [f"frame_{i:06d}.npz" for i in range(k)]
-    assert sorted(os.listdir(b / "png")) == [f"frame_{i:06d}.png" for i in range(k)]
+    assert sorted(os.listdir(b / "png")) == [".lbganim-run.toml"] + [f"frame_{i:06d}.png" for i in range(k)]
     assert not (b / "v.mp4").exists(), "an interrupted render must not leave a (corrupt) video"
     assert not leftovers(b)
 
@@ -290,7 +291,7 @@ def test_interrupt_then_resume_equals_uninterrupted(render, clip, tmp_path, caps
             assert np.array_equal(pa[key], pb[key]), (name, key)
     frames, fps = read_video(b / "v.mp4")
     assert len(frames) == N and fps == FPS
-    assert len(os.listdir(b / "png")) == N
+    assert len(os.listdir(b / "png")) == N + 1  # and the run marker
     assert not leftovers(b)
 
 

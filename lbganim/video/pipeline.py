@@ -440,12 +440,10 @@ class FrameWriter:
 
 
 def make_animator(groups, flow):
-    """The animator of a render's parameter groups (AnimateParams, StippleParams,
-    DensityParams[, RenderParams[, ColourParams]]): black ink, or with colour inks one
-    :class:`~lbganim.video.animate.Animator` per ink sharing one flow
-    (:class:`lbganim.colour.ColourAnimator`)."""
-    ap, sp, dp = groups[:3]
-    cp = groups[4] if len(groups) > 4 else None  # a Groups record, or a list of groups
+    """The animator of a render's parameter groups (:class:`lbganim.video.job.Groups`): black
+    ink, or with colour inks one :class:`~lbganim.video.animate.Animator` per ink sharing one
+    flow (:class:`lbganim.colour.ColourAnimator`)."""
+    ap, sp, dp, cp = groups.animate, groups.stipple, groups.density, groups.colour
     if cp is not None and cp.is_colour:
         from ..colour import ColourAnimator
 
