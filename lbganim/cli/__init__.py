@@ -68,6 +68,11 @@ def _catch_stop_signals():
     return old
 
 
+#: what a stopped run leaves (lbganim.io.transaction): files as they were, and in folders of
+#: frames the frames finished so far, marked unfinished for --resume
+_LEFT = "every output is as it was (finished frames of a sequence or --points-dir are kept for --resume)"
+
+
 def main(argv=None) -> int:
     import signal
 
@@ -88,7 +93,7 @@ def main(argv=None) -> int:
         return int(args.run(args) or 0)
     except Stopped as e:
         name = signal.Signals(e.signum).name
-        print(f"lbganim {args.command}: stopped by {name}; no partial output was left", file=sys.stderr)
+        print(f"lbganim {args.command}: stopped by {name}; {_LEFT}", file=sys.stderr)
         return 128 + e.signum
     except LbganimError as e:
         print(f"lbganim {args.command}: error: {e}", file=sys.stderr)
@@ -102,7 +107,7 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"lbganim {args.command}: interrupted; no partial output was left", file=sys.stderr)
+        print(f"lbganim {args.command}: interrupted; {_LEFT}", file=sys.stderr)
         return 128 + signal.SIGINT
     finally:
         _restore(old)
