@@ -387,3 +387,36 @@ def test_transaction_unit(tmp_path):
             raise ValueError
     assert a.read_text() == "new a"
     no_part_files(tmp_path)
+
+
+def test_sigterm_at_any_moment_never_mixes_an_image_rerender(capsys, tmp_path):
+    """The real signal, at several moments of a re-render with three outputs: each time the
+    outputs and the config are all the old run's or all the new one's."""
+    import subprocess
+    import sys
+    import time
+
+    src = tmp_path / "in.png"
+    write_png(src, grey(160, 220))
+    out = tmp_path / "o"
+    outs = [out / "r.png", out / "r.svg", out / "r.npz"]
+    argv = ["image", src, *sum((["-o", o] for o in outs), []), "--size", "2", "-q"]
+    assert run(capsys, *argv)[0] == 0
+    old = snapshot(*image_outputs(out))
+    assert run(capsys, *argv, "--seed", "3")[0] == 0
+    new = snapshot(*image_outputs(out))
+    seen = set()
+    for delay in (0.3, 1.0, 1.6, 2.2, 2.8, 3.5):
+        for k, v in old.items():
+            Path(k).write_bytes(v)
+        proc = subprocess.Popen([sys.executable, "-m", "lbganim", *map(str, argv), "--seed", "3"],
+                                stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGTERM)
+        err = proc.communicate(timeout=120)[1]
+        assert proc.returncode in (0, 143, -signal.SIGTERM), err  # -15: before its handlers
+        now = snapshot(*image_outputs(out))
+        assert now in (old, new), [k for k in now if now[k] not in (old[k], new[k])]
+        seen.add("new" if now == new else "old")
+        no_part_files(tmp_path)
+    assert "old" in seen  # at least one stop came before the commit

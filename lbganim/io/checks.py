@@ -78,8 +78,15 @@ def check_animation_outputs(outputs, points_dir, n: int, density_out=None):
             if hit is not None:
                 raise LbganimError(f"outputs {hit} and {what} would both write files named like "
                                    f"{os.path.basename(hit)}: give them different names")
-        if len(pats) > 1:  # the same frame's name from two patterns
-            refuse_collisions((what, [pat.path(k) for k in range(n)]) for what, pat in pats)
+        if len(pats) > 1:  # the same frame's name from two patterns (one folder: names suffice)
+            seen: dict[str, int] = {}
+            for i, (what, pat) in enumerate(pats):
+                for k in range(n):
+                    name = pat.name(k)
+                    j = seen.setdefault(name, i)
+                    if j != i:
+                        raise LbganimError(f"outputs {pats[j][0]} and {what} would both write "
+                                           f"{pat.path(k)}: give them different names")
     refuse_collisions(named)
 
 
