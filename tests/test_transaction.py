@@ -420,3 +420,14 @@ def test_sigterm_at_any_moment_never_mixes_an_image_rerender(capsys, tmp_path):
         seen.add("new" if now == new else "old")
         no_part_files(tmp_path)
     assert "old" in seen  # at least one stop came before the commit
+
+
+def test_resume_refuses_a_sequence_of_other_parameters(capsys, frames, tmp_path):
+    seq = tmp_path / "seq"
+    assert run(capsys, "video", frames, "-o", f"{seq}/%04d.png", *FAST)[0] == 0
+    before = snapshot(*sorted(seq.glob("*.png")))
+    rc, err = run(capsys, "video", frames, "-o", f"{seq}/%04d.png", "--points-dir", tmp_path / "p",
+                  "--resume", "--seed", "3", *FAST)
+    assert rc == 2
+    one_line(err, "other parameters")
+    assert snapshot(*sorted(seq.glob("*.png"))) == before

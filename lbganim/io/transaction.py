@@ -199,14 +199,18 @@ def read_marker(folder) -> dict | None:
 
 def write_marker(folder, *, finished: bool, config_text: str | None = None) -> None:
     """Mark ``folder`` as holding this run's frames (``finished`` once the run ended well)."""
-    import hashlib
-
     from .atomic import write_text
 
-    digest = hashlib.sha256((config_text or "").encode()).hexdigest()[:16]
+    digest = _digest(config_text)
     write_text(Path(folder) / MARKER,
                "# lbganim: this folder's frames come from one render; --resume continues it\n"
                f"finished = {'true' if finished else 'false'}\nconfig = \"{digest}\"\n")
+
+
+def _digest(config_text) -> str:
+    import hashlib
+
+    return hashlib.sha256((config_text or "").encode()).hexdigest()[:16]
 
 
 def claim_folders(folders, *, resume: bool, replace: bool, config_text=None) -> None:
@@ -223,10 +227,15 @@ def claim_folders(folders, *, resume: bool, replace: bool, config_text=None) -> 
         folder = Path(folder)
         old = sorted(f for f in _names(folder) if match(f)) if folder.is_dir() else []
         found.append(old)
-        if not old or resume or replace:
+        if not old or replace:
             continue
         marker = read_marker(folder)
         example = folder / old[0]
+        if resume:  # the frames kept must be of these parameters
+            if marker is not None and config_text is not None and marker.get("config") != _digest(config_text):
+                raise LbganimError(f"cannot resume {what}: {folder} holds frames of other parameters "
+                                   "(give --replace to start again)")
+            continue
         if marker is None:
             raise LbganimError(f"{what}: {folder} already holds {len(old)} file(s) that no render "
                                f"of lbganim marked as its own (such as {example}): choose another "
