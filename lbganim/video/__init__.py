@@ -8,7 +8,9 @@ Data flows through these modules in this order:
 * :mod:`.tone` - the regional tone rule: where a neighbourhood's mass is off its ink;
 * :mod:`.animate` - the per-frame loop (:class:`~.animate.Animator`), no file formats;
 * :mod:`.pipeline` - from frames to files: the animator, the sinks, resume, progress;
-* :mod:`.distributed` and :mod:`.forkserver` - shots rendered in parallel with Dask.
+* :mod:`.job` - a render's arguments as one checked record, and its run (the entry point);
+* :mod:`.parallel`, :mod:`.distributed`, :mod:`.cluster`, :mod:`.assemble` and
+  :mod:`.forkserver` - shots rendered in parallel with Dask, the cluster, the videos joined.
 
 This package's ``__init__`` imports nothing: :mod:`.forkserver` must stay light to import
 (a parallel render starts its workers before numpy and numba are loaded).

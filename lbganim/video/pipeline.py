@@ -1,16 +1,25 @@
 """From frames to files: drives an :class:`~lbganim.video.animate.Animator` and the sinks.
 
-Shared by ``lbganim video`` and ``lbganim mandelbrot``. Outputs:
+Shared by ``lbganim video`` (through :mod:`lbganim.video.job`) and ``lbganim mandelbrot``.
+Outputs:
 
-* ``*.mp4 *.m4v *.mov *.mkv`` (H.264, yuv420p) and ``*.gif``, written to a temporary file and
-  renamed when the render finishes;
+* ``*.mp4 *.m4v *.mov *.mkv`` (H.264, yuv420p) and ``*.gif``, and the ``NAME.config.toml``
+  beside them: written to temporary files and committed together when the render finishes
+  (:class:`lbganim.io.transaction.Transaction`); a stop or an error leaves the old ones;
 * a PNG or SVG sequence: a path with ``%06d`` or ``{frame}`` in its name, or a directory
   path ending in ``/`` (PNG); every frame is written atomically when it is finished;
-* ``points_dir``: one points file per frame (``frame_000000.npz``, DESIGN.md contract).
+* ``points_dir``: one points file per frame (``frame_000000.npz``, :mod:`lbganim.io.points`).
 
-With ``points_dir`` a render survives interruption: ``resume=True`` re-encodes the
-finished frames from their points files (rendering is deterministic) and continues
-from the last one with the saved state, giving the same result as an uninterrupted run.
+Folders of frames carry a run marker and are refused when they hold another run's frames,
+unless replaced or resumed (:func:`lbganim.io.transaction.claim_folders`). With
+``points_dir`` a render survives interruption: ``resume=True`` re-encodes the finished
+frames from their points files (rendering is deterministic) and continues from the last
+one with the saved state, giving the same result as an uninterrupted run.
+
+The frame loop (:class:`_FrameLoop`) has one job per part: the resume point
+(:func:`_resume_point`), the folders and single-file outputs (:func:`render_animation`),
+one frame's points and density files (``frame``), the outputs (:class:`FrameWriter`), the
+cleanup of a stopped frame (``remove_temporaries``).
 """
 from __future__ import annotations
 
