@@ -160,3 +160,22 @@ def voronoi_neighbours_bruteforce(xy, width, height, min_edge=1e-9):
                 found.add(lab)
         out.append(found)
     return out
+
+
+def triangle_angles_bruteforce(V, F):
+    """Each triangle's three angles in degrees (corner k at vertex F[t, k]) and its
+    quality Q = 6/sqrt(3) A / (p h), one corner at a time from the two edge vectors."""
+    ang = np.zeros((len(F), 3))
+    q = np.zeros(len(F))
+    for t, tri in enumerate(F):
+        P = [np.asarray(V[i], float) for i in tri]
+        for k in range(3):
+            u = P[(k + 1) % 3] - P[k]
+            w = P[(k + 2) % 3] - P[k]
+            c = float(u @ w) / math.sqrt(float(u @ u) * float(w @ w))
+            ang[t, k] = math.degrees(math.acos(max(-1.0, min(1.0, c))))
+        sides = [math.dist(P[k], P[(k + 1) % 3]) for k in range(3)]
+        s = 0.5 * sum(sides)
+        area = math.sqrt(max(s * (s - sides[0]) * (s - sides[1]) * (s - sides[2]), 0.0))  # Heron
+        q[t] = 6.0 / math.sqrt(3.0) * area / (s * max(sides))
+    return ang, q

@@ -11,6 +11,7 @@ from ..errors import LbganimError
 from . import density as D
 from . import mesh as M
 from .params import SurfaceParams
+from .angles import lift_small_angles
 from .remesh import delaunay_flips, mesh_report, restricted_delaunay, smooth_obtuse
 from .sampler import SurfaceResult, SurfaceSampler
 
@@ -100,6 +101,7 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, v
         raise LbganimError("the points are too few to form a mesh: ask for more points")
     F = delaunay_flips(res.xyz, F)
     V = smooth_obtuse(res.xyz, F, lambda P, rows: st.project(P, res.face[rows])[0])
+    V, F = lift_small_angles(V, F, lambda P, v: st.project(P, np.full(len(P), res.face[v]))[0])
     moved = np.flatnonzero(np.any(V != res.xyz, axis=1))
     if len(moved):
         # the points file holds the remesh's vertices: the few moved points follow
