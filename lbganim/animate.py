@@ -409,7 +409,7 @@ class Animator:
     def motion(self, prev_grey_u8, grey_u8, flow, index: int, grid) -> Motion:
         """Frame ``index``'s :class:`Motion` on ``grid`` (an :class:`~lbganim.active.ActiveGrid`,
         whose geometry alone is read): the flow from the previous frame kept where the
-        frames show motion (``motion_noise``, grown by ``motion_grow`` dot spacings), its
+        frames show motion (``motion_noise``, closed by ``motion_grow`` dot spacings), its
         mean over the grid's cells (an analytic flow's at their centres), the frame's grey
         and darkness over the cells."""
         from .motion import supported_flow

@@ -13,14 +13,23 @@ Motion is only real where the frames show it: a place whose grey did not change 
 more than the noise, or changed in a way the flow does not explain, and that is not
 next to one that did, did not move (or is so uniform that moving its dots would change
 nothing). :func:`supported_flow` zeroes the flow there; it keeps it where the motion
-is seen, grown by a fraction of a dot spacing so the uniform inside of a moving object
-travels with its edges.
+is seen, with the holes of that region closed up to about a dot spacing across so the
+uniform inside of a moving object travels with its edges. Where most of the picture is
+still, the region is closed, not grown: a rim grown around a walker is where the fast
+flow's halo lies over the still floor, and the dots there drifted and were pulled back
+(flow-compensated tone flicker on a static-camera clip with two walkers 1.73x the
+input's with a rim of one dot spacing, 1.34x closed). Where most of it moves (a moving
+camera) it is grown, as the places the test misses (flat patches) move too.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+#: share of the picture showing motion above which the camera is taken to move: the kept
+#: region is grown then (else closed)
+MOVING_PICTURE = 0.5
 
 
 def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
@@ -53,7 +62,10 @@ def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noi
 def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
                    grow: float) -> np.ndarray:
     """float32 (H, W, 2): ``flow`` where the frames show motion (see :func:`supported`),
-    grown by ``grow`` pixels; 0 elsewhere. ``flow`` (H, W, 2) is not modified.
+    that region grown by ``grow`` pixels where it covers more than ``MOVING_PICTURE`` of
+    the picture, else closed by a disc of that radius (its holes and gaps up to about
+    2 ``grow`` across filled, nothing added around it); 0 elsewhere. ``flow`` (H, W, 2) is
+    not modified.
 
     The test runs at half the resolution (a quarter of the work: at 1280x720 it cost
     100 ms a frame at full resolution); with ``noise`` 0 the flow is returned as it is.
@@ -77,7 +89,12 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
         k = int(math.ceil(r))
         yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
         disc = ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
-        m = cv2.dilate(m, disc)
+        if m.mean() > MOVING_PICTURE:
+            m = cv2.dilate(m, disc)  # a moving camera: its holes and their borders move too
+        else:
+            # a still picture with movers: closed, not grown, so their holes fill but no rim
+            # grows around them, where the flow's halo lies over the still floor
+            m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, disc)
     if s > 1:
         m = cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST)
     # the flow where m is set, 0 elsewhere (a third of the time of flow * m)

@@ -236,8 +236,9 @@ class AnimateParams(ParamGroup):
                                       "which a place did not move: the flow there is noise and the dots "
                                       "stay (0: follow the flow everywhere)")
     motion_grow: float = option(1.0, lo=0.0, hi=20.0,
-                                help="the flow is kept this many dot spacings around the places that changed "
-                                     "(the uniform inside of a moving object)")
+                                help="the places that show motion are closed by a disc of this many dot "
+                                     "spacings: the flow is also kept in their holes and gaps (the uniform "
+                                     "inside of a moving object), not in a rim around them")
     snap: bool = option(True, help="a dot whose frame iterations moved it less than move_threshold "
                                    "returns to where the flow put it (converged areas keep still)")
     change_threshold: float = option(0.03, gt=0.0, hi=1.0,

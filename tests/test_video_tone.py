@@ -250,7 +250,7 @@ def test_grid_marks_changes_since_last_worked_on():
 
 def test_flow_kept_only_where_the_frames_show_motion(rng):
     """lbganim.motion: noise flow over a still picture is dropped; a moving disc keeps its
-    flow (and a rim of ``grow`` px); a smooth pan below the noise keeps it where the flow
+    flow (its uniform inside too, but no rim around it); a smooth pan below the noise keeps it where the flow
     explains the change."""
     from lbganim.motion import supported_flow
 
@@ -267,6 +267,9 @@ def test_flow_kept_only_where_the_frames_show_motion(rng):
     far = disc(31, 36, 18, h, w) == 0  # beyond the change, its growth and the half-resolution test
     assert (out[far] == 0).all()  # noise over the still picture: dropped
     assert np.array_equal(out[36, 30], flow[36, 30])  # the disc moves
+    # the region is closed, not grown: the flow's halo just outside the change is dropped
+    # (a growth of 2 px kept x = 18, 19 on the disc's row), its uniform inside is kept
+    assert (out[36, 16:20] == 0).all() and (out[36, 22:42] != 0).all()
     # identical frames: nothing moved
     assert not supported_flow(a, a, flow, noise=0.024, grow=2.0).any()
     # a smooth picture panning 0.4 px a frame changes by less than the noise, as the flow says
@@ -398,3 +401,43 @@ def test_slow_exposure_drift_on_a_static_camera_is_followed():
     last, still_count = counts[-1]
     assert abs(last - still_count) <= 0.05 * still_count, counts
     assert ratios[1] <= ratios[0] and ratios[2] <= ratios[0], ratios
+
+
+def walker_clip(n=20, w=160, h=120, seed=0):
+    """A static camera (sensor noise 0.012) over a light textured floor, one dark walker
+    crossing it at 1.5 px a frame."""
+    rng = np.random.default_rng(seed)
+    floor = smooth(11, h=h, w=w, lo=0.35, hi=0.9, scale=5.0)
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    out = []
+    for t in range(n):
+        g = floor.copy()
+        g[((xx - 30 - 1.5 * t) / 6.0) ** 2 + ((yy - 55) / 16.0) ** 2 < 1] = 0.2
+        out.append(u8(g + rng.normal(0, 0.012, g.shape)))
+    return out
+
+
+def test_static_camera_flicker_with_a_walker():
+    """The flow-compensated tone flicker over a clip, as lbganim.bench.tone sums it, with
+    the estimated (DIS) flow. The fast flow spreads the walker's motion over the still
+    floor around it (a halo of 0.3-0.5 px a frame); the flow kept grown by a dot spacing
+    around the walker carried that halo into the still dots beside it, which drifted and
+    were pulled back: 1.46x the input's flicker here (1.73x on a 384x288 clip with two
+    walkers). The kept region is closed instead (its holes fill, no rim grows): 1.16x."""
+    from lbganim.animate import prepare_frames
+
+    frames = walker_clip()
+    anim = Animator(StippleParams(size=3.0), DP, AnimateParams(), make_flow("dis-fast"))
+    num = den = 0.0
+    prev = None
+    surv = []
+    for index, prep in prepare_frames(enumerate(frames), anim):
+        pts = points(anim.frame(index, prepared=prep).result)
+        if prev is not None:
+            f = M.flicker(prev[0], pts, prev[1], prep.rho, prep.flow)
+            num += f["flicker_tone_abs"]
+            den += f["flicker_tone_input"]
+            surv.append(M.pair(prev[0], pts, prep.flow)["survival"])
+        prev = (pts, prep.rho)
+    assert num / den <= 1.3, num / den
+    assert min(surv) >= 0.99, min(surv)
