@@ -11,8 +11,9 @@ frames up to it only) and cheap: it works on a small grey thumbnail and needs no
 thumbnail pixel of the new frame that lies inside the [min, max] range of the previous
 frame's 3x3 neighbourhood is explained by motion of up to one thumbnail pixel (the
 downscale factor in input pixels: 15 px on a 960-wide video); what lies outside is the
-score, the mean distance outside that range in grey units (0..1), averaged over both
-directions. The new thumbnail's mean and contrast are matched to the previous one's
+score, the mean distance outside that range, averaged over both directions, in grey
+units (0..1) at a thumbnail contrast of :data:`CONTRAST_REF` (a dimmer, flatter pair's
+distance is scaled up to it, at most :data:`CONTRAST_GAIN_MAX` times). The new thumbnail's mean and contrast are matched to the previous one's
 first, so a fade or an exposure change is no cut (a 12-frame fade to a quarter of the
 ink scored 0.06 a frame before, above the threshold). Measured: translations, rotations and zooms of textures 0.0004-0.011, real
 footage (a highway drive, a crowd) at most 0.002, unrelated textures or scenes 0.11-0.23.
@@ -43,6 +44,11 @@ from .errors import LbganimError
 THUMB_WIDTH = 64
 #: thumbnails flatter than this (grey standard deviation) are matched by their mean only
 TONE_STD_MIN = 1e-3
+#: the thumbnail contrast (grey standard deviation) the score is measured at: a pair of
+#: lower contrast has its score scaled up to it (a full-range texture's thumbnail: 0.22)
+CONTRAST_REF = 0.2
+#: ... by at most this factor (flat pictures: their noise is no cut)
+CONTRAST_GAIN_MAX = 6.0
 #: scores of the current shot whose median is the reference for the ratio test
 HISTORY = 10
 #: ids and step counters of a shot starting at input frame f begin at f * SHOT_STRIDE
@@ -84,10 +90,16 @@ def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
     after matching the new thumbnail's mean and contrast to the previous one's.
 
     Zero for any motion of up to one thumbnail pixel and for a global fade; large when
-    the pictures are unrelated.
+    the pictures are unrelated. The distance is in units of the previous thumbnail's
+    contrast, scaled to :data:`CONTRAST_REF` (at most :data:`CONTRAST_GAIN_MAX` times):
+    the same cut between two dim, low-contrast shots (mid-to-dark grey, a thumbnail
+    standard deviation of 0.03-0.05) scored 0.02-0.03 against 0.13 at full contrast, under
+    the threshold, and the animation followed the dots across it.
     """
     import cv2
 
+    contrast = float(prev.std(dtype=np.float64))
+    gain = min(CONTRAST_REF / max(contrast, 1e-12), CONTRAST_GAIN_MAX) if contrast < CONTRAST_REF else 1.0
     next_ = match_tone(prev, next_)
     k = np.ones((3, 3), np.uint8)
 
@@ -95,7 +107,7 @@ def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
         hi, lo = cv2.dilate(a, k), cv2.erode(a, k)
         return float(np.maximum(np.maximum(b - hi, lo - b), 0.0).mean(dtype=np.float64))
 
-    return 0.5 * (outside(prev, next_) + outside(next_, prev))
+    return gain * 0.5 * (outside(prev, next_) + outside(next_, prev))
 
 
 class CutDetector:

@@ -118,7 +118,9 @@ def cut_score_reference(a, b):
     gain = sa / sb if sa > 1e-3 and sb > 1e-3 else 1.0
     b = [[(float(v) - mb) * gain + ma for v in row] for row in b]
     b = np.asarray(b)
-    return 0.5 * (outside(a, b) + outside(b, a))
+    # in units of the previous picture's contrast, scaled to 0.2 (at most 6 times)
+    scale = min(0.2 / sa, 6.0) if sa < 0.2 else 1.0
+    return scale * 0.5 * (outside(a, b) + outside(b, a))
 
 
 def knn_bruteforce(xy, k):

@@ -78,6 +78,30 @@ def test_hard_cuts_found_and_ratio_rule(monkeypatch):
     assert [c for c, _ in out] == [False, False, False, False, False, False, True, True]
 
 
+def dim(frames, lo, hi):
+    """The frames' grey mapped into [lo, hi]: a dim, low-contrast shot."""
+    return [np.uint8(np.clip(lo + (hi - lo) * f.astype(np.float32) / 255.0, 0, 1) * 255 + 0.5) for f in frames]
+
+
+@pytest.mark.parametrize("lo, hi", [(0.1, 0.35), (0.15, 0.3), (0.6, 0.85)])
+def test_low_contrast_cut_is_found_and_its_motion_is_no_cut(lo, hi, rng):
+    """The same cut between unrelated textures at a quarter of the contrast (mid-to-dark
+    grey footage) scored 0.02-0.03 in grey units, under the threshold; in units of the
+    picture's contrast it scores as at full contrast, and the motion stays far below."""
+    frames, cuts = cut_clip((5, 5), motion=translate(3.0, 1.0))
+    frames = dim(frames, lo, hi)
+    assert detect_cuts(enumerate(frames), AP)[0] == cuts
+    det = CutDetector.from_params(AP)
+    scores = [det.update(f)[1] for f in frames][1:]
+    assert max(s for k, s in enumerate(scores, 1) if k not in cuts) < AP.scene_cut / 3
+    # the reference agrees with the contrast scaling, and flat pictures' noise is no cut
+    a = thumbnail(frames[0])
+    b = thumbnail(frames[-1])
+    assert cut_score(a, b) == pytest.approx(cut_score_reference(a, b), abs=1e-6)
+    flat = [np.uint8(np.clip(60 + rng.normal(0, 2.0, (120, 160)), 0, 255)) for _ in range(6)]
+    assert detect_cuts(enumerate(flat), AP)[0] == []
+
+
 def test_fade_is_no_cut_but_a_cut_to_black_is():
     """A fade to a quarter of the ink in 12 frames (0.06 grey a frame) and an exposure change
     keep the shot; a hard cut from a picture to black does not."""

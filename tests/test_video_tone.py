@@ -441,3 +441,20 @@ def test_static_camera_flicker_with_a_walker():
         prev = (pts, prep.rho)
     assert num / den <= 1.3, num / den
     assert min(surv) >= 0.99, min(surv)
+
+
+def test_dim_footage_cut_restarts_the_shot():
+    """A pan over a dim, low-contrast texture (grey 0.1-0.35) with a cut to another: the cut
+    scored 0.033 in grey units, under the threshold, so the dots followed across it (the
+    cut frame's tone 1.37x a still's, 15 % of the dots lost); found, the shot restarts."""
+    from test_animate import make_clip, translate
+
+    frames = make_clip(translate(3.0, 1.0), 16, seed=1, cut_at=8, cut_seed=2)
+    frames = [u8(0.1 + 0.25 * f.astype(np.float32) / 255.0) for f in frames]
+    h, w = frames[0].shape
+    sp = StippleParams(size=2.5)
+    results = run(frames, make_flow("dis-fast"), sp=sp)
+    assert [r.index for r in results if r.cut] == [8]
+    for t in (8, 9, 12):
+        r, _ = ratio_to_still(results[t].result, rho_of(frames[t]), sp)
+        assert r <= 1.25, (t, r)
