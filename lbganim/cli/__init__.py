@@ -8,6 +8,7 @@ from ..errors import LbganimError
 
 COMMANDS = ("image", "video", "mandelbrot", "metrics", "analyze", "bench")
 COMMANDS += ("surface", "meshq")  # triangle meshes (the 'surface' extra)
+COMMANDS += ("studio",)  # the local web page (the 'studio' extra; its imports wait for run)
 
 
 def _load(name):

@@ -1,0 +1,312 @@
+"""One tab's session over its WebSocket: the opened input, the panel's values, the still
+engine's updates, exports, the video's frames, preview and render.
+
+The page sends JSON ``{"op": ...}``; the server answers JSON messages and binary point
+updates (:func:`lbganim.studio.engine.encode`). Work runs on threads; a bad file or value
+is an ``error`` message, never the end of the server.
+"""
+from __future__ import annotations
+
+import asyncio
+import collections
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .. import params as P
+from ..errors import LbganimError
+from . import engine as E
+from . import table
+
+
+class Session:
+    def __init__(self, studio, websocket):
+        self.studio = studio
+        self.ws = websocket
+        self.loop = asyncio.get_running_loop()
+        self.pending = collections.deque()
+        self.wake = asyncio.Event()
+        self.values: dict[str, dict] = {}
+        self.input: dict | None = None
+        self.frame = 0
+        self.pic: E.Picture | None = None
+        self.engine = E.StillEngine(self._send_threadsafe, self._status_threadsafe)
+        self.closed = False
+
+    # -- sending ------------------------------------------------------------------
+    def _put(self, item):
+        # an unsent live update is replaced by a newer one: the page draws the latest
+        if (isinstance(item, bytes) and item[4] == E.LIVE and self.pending
+                and isinstance(self.pending[-1], bytes) and self.pending[-1][4] == E.LIVE):
+            self.pending[-1] = item
+        else:
+            self.pending.append(item)
+        self.wake.set()
+
+    def _send_threadsafe(self, data: bytes):
+        if not self.closed:
+            self.loop.call_soon_threadsafe(self._put, data)
+
+    def _status_threadsafe(self, msg: dict):
+        if not self.closed:
+            self.loop.call_soon_threadsafe(self._put, json.dumps(msg))
+
+    def send(self, msg: dict):
+        self._put(json.dumps(msg))
+
+    async def _pump(self):
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            while self.pending:
+                item = self.pending.popleft()
+                if isinstance(item, bytes):
+                    await self.ws.send_bytes(item)
+                else:
+                    await self.ws.send_text(item)
+
+    # -- the loop -----------------------------------------------------------------
+    async def serve(self):
+        from starlette.websockets import WebSocketDisconnect
+
+        pump = asyncio.create_task(self._pump())
+        try:
+            while True:
+                text = await self.ws.receive_text()
+                try:
+                    msg = json.loads(text)
+                    await self.handle(msg)
+                except LbganimError as e:
+                    self.send({"type": "error", "message": str(e),
+                               "key": msg.get("key") if isinstance(msg, dict) else None})
+                except (ValueError, TypeError, KeyError) as e:
+                    self.send({"type": "error", "message": f"bad request: {e}"})
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+        finally:
+            self.closed = True
+            self.engine.stop()  # a still run stops; a render goes on (the server owns it)
+            pump.cancel()
+
+    async def _reporting(self, coro):
+        try:
+            await coro
+        except LbganimError as e:
+            self.send({"type": "error", "message": str(e)})
+
+    async def handle(self, msg: dict):
+        op = msg.get("op")
+        if op == "open":
+            await self.open(msg)
+        elif op == "set":
+            await self.set_value(msg["key"], msg.get("value"))
+        elif op == "export":
+            await self.export(msg["what"])
+        elif op == "frame":
+            await self.show_frame(int(msg["index"]))
+        elif op == "preview":
+            # its own task: the tab's other requests go on while the preview renders
+            asyncio.create_task(self._reporting(self.preview(float(msg.get("seconds", 2.0)))))
+        elif op == "render":
+            await self.render()
+        elif op == "hello":
+            self.send({"type": "hello"})
+        else:
+            raise LbganimError(f"unknown request {op!r}")
+
+    # -- parameters ---------------------------------------------------------------
+    def built(self, values=None) -> dict[str, P.ParamGroup]:
+        return table.build(self.values if values is None else values)
+
+    async def set_value(self, key: str, value):
+        section, _, name = str(key).partition(".")
+        v = table.parse(section, name, value)
+        values = {s: dict(d) for s, d in self.values.items()}
+        values.setdefault(section, {})[name] = v
+        if v is None:
+            values[section].pop(name)
+        try:
+            built = self.built(values)
+        except LbganimError as e:
+            raise LbganimError(str(e)) from None
+        if built["stipple"].size_model == "map":
+            from ..image import check_file
+
+            check_file(built["stipple"].size_map)
+        old = self.built()
+        self.values = values
+        self.send({"type": "ok", "key": key})
+        if self.input is None:
+            return
+        if built["density"] != old["density"] or built["stipple"] != old["stipple"]:
+            await self.restart(warm=True)
+
+    # -- inputs -------------------------------------------------------------------
+    async def open(self, msg):
+        if msg.get("sample"):
+            info = await asyncio.to_thread(self.studio.sample)
+        else:
+            info = self.studio.inputs.get(str(msg.get("file")))
+            if info is None:
+                raise LbganimError("unknown file: open it again")
+        self.input = info
+        self.frame = 0
+        self.engine.current = None
+        self.send({"type": "opened", **{k: v for k, v in info.items() if k != "path"}})
+        await self.restart(warm=False)
+
+    async def _picture(self) -> E.Picture:
+        b = self.built()
+        if b["colour"].is_colour:
+            raise LbganimError("the live view draws black ink only: colour inks are for "
+                               "lbganim image / video (set colour.colors back to black)")
+        if self.input["kind"] == "image":
+            return await asyncio.to_thread(E.read_picture, self.input["path"], b["density"], b["stipple"])
+        return await asyncio.to_thread(frame_picture, self.input["path"], self.frame, b["density"],
+                                       b["stipple"])
+
+    async def restart(self, *, warm: bool):
+        b = self.built()
+        pic = self.pic
+        if pic is None or not warm or pic.dp != b["density"] or pic.path != self._pic_key():
+            pic = await self._picture()
+            pic.path = self._pic_key()
+        self.pic = pic
+        self.engine.start(pic, b["stipple"], warm=warm and self.engine.current is not None)
+
+    def _pic_key(self) -> str:
+        return f"{self.input['path']}#{self.frame}" if self.input["kind"] == "video" else self.input["path"]
+
+    # -- exports ------------------------------------------------------------------
+    async def export(self, what: str):
+        if self.input is None:
+            raise LbganimError("open a picture first")
+        exts = {"png": ".png", "svg": ".svg", "plotter": ".svg", "npz": ".npz", "toml": ".toml"}
+        if what not in exts:
+            raise LbganimError(f"unknown export {what!r}")
+        b = self.built()
+        stem = Path(self.input["name"]).stem + (f"-frame{self.frame}" if self.input["kind"] == "video" else "")
+        name = stem + ("-plotter" if what == "plotter" else "") + exts[what]
+        out = self.studio.new_path("exports", name)
+        if what == "toml":
+            from ..io.atomic import write_text
+
+            sections = table.IMAGE_SECTIONS if self.input["kind"] == "image" else \
+                table.VIDEO_SECTIONS + (("colour",) if b["colour"].is_colour else ())
+            write_text(out, table.to_toml(b, sections, header=f"lbganim studio {self.input['name']}"))
+        else:
+            res = await asyncio.to_thread(self._exact, b)
+            from ..cli.image import write_outputs
+
+            pp = b["plotter"].replace(plotter=(what == "plotter"))
+            await asyncio.to_thread(write_outputs, res, [str(out)], b["render"], self.input["name"],
+                                    plotter=pp)
+        self.send({"type": "file", "what": what, "name": out.name,
+                   "url": f"/files/exports/{out.name}"})
+
+    def _exact(self, b):
+        """The command's points for the current values (the last cold run if it is theirs)."""
+        ex = self.engine.exact
+        if ex is not None and ex[0] == b["stipple"] and ex[1] == b["density"] and ex[2] == self._pic_key():
+            return ex[3]
+        pic = self.pic
+        if pic is None or pic.dp != b["density"] or pic.path != self._pic_key():
+            raise LbganimError("the picture is still opening: try again")
+        return E.exact_result(pic, b["stipple"])
+
+    # -- video --------------------------------------------------------------------
+    async def show_frame(self, index: int):
+        if self.input is None or self.input["kind"] != "video":
+            raise LbganimError("open a clip first")
+        n = self.input.get("frames")
+        if index < 0 or (n is not None and index >= n):
+            raise LbganimError(f"frame {index} is outside the clip (0..{(n or 1) - 1})")
+        self.frame = index
+        await self.restart(warm=False)
+
+    def _job_folder(self) -> tuple[Path, Path]:
+        """A new folder for a render or a preview, with the studio's config in it."""
+        from ..io.atomic import write_text
+
+        b = self.built()
+        sections = table.VIDEO_SECTIONS + (("colour",) if b["colour"].is_colour else ())
+        folder = self.studio.new_path("renders", Path(self.input["name"]).stem)
+        folder.mkdir()
+        cfg = folder / "studio.toml"
+        write_text(cfg, table.to_toml(b, sections, header=f"lbganim studio {self.input['name']}"))
+        return folder, cfg
+
+    async def render(self):
+        from . import jobs
+        from ..io.patterns import sidecar
+
+        if self.input is None or self.input["kind"] != "video":
+            raise LbganimError("open a clip first")
+        stem = Path(self.input["name"]).stem
+        folder, cfg = self._job_folder()
+        pdir, video = folder / "points", folder / f"{safe_stem(stem)}.mp4"
+        argv = jobs.video_argv(self.input["path"], cfg, outputs=[video], points_dir=pdir)
+        await asyncio.to_thread(jobs.check, argv)
+        self.studio.jobs.start("render", argv, pdir, self.input.get("frames"),
+                               [video, Path(sidecar(video)), cfg], owner=self)
+        self.send({"type": "render", "state": "running", "name": stem,
+                   "config": f"{folder.name}/{cfg.name}"})
+
+    async def preview(self, seconds: float):
+        from . import jobs
+        from ..io.points import load_points
+        from ..pipeline import POINTS_NAME
+
+        if self.input is None or self.input["kind"] != "video":
+            raise LbganimError("open a clip first")
+        if not 0 < seconds <= 60:
+            raise LbganimError("the preview span must be 0 to 60 seconds")
+        fps = self.input.get("fps") or 24.0
+        n = max(1, int(round(seconds * fps)))
+        total = self.input.get("frames")
+        if total is not None:
+            n = min(n, max(total - self.frame, 1))
+        folder, cfg = self._job_folder()
+        pdir = folder / "preview"
+        argv = jobs.video_argv(self.input["path"], cfg, points_dir=pdir, start=self.frame, frames=n)
+        await asyncio.to_thread(jobs.check, argv)
+        job = self.studio.jobs.start("preview", argv, pdir, n, [], owner=self)
+        self.send({"type": "preview", "state": "running", "frames": n, "fps": fps})
+        state = await asyncio.to_thread(job.wait)
+        if state != "done":
+            raise LbganimError(f"preview {state}: {job.message}")
+        for k in range(n):
+            p = pdir / POINTS_NAME.format(k)
+            if not p.exists():
+                break
+            d = load_points(p)
+            self._put(E.encode(E.PREVIEW, self.engine.generation, 0, d["xy"], d["diameter"], 0.0,
+                               int(d["width"]), int(d["height"]), frame=k))
+        self.send({"type": "preview", "state": "done", "frames": n, "fps": fps})
+
+
+def safe_stem(stem: str) -> str:
+    from .server import safe_name
+
+    return safe_name(stem)
+
+
+def frame_picture(path, index: int, dp: P.DensityParams, sp: P.StippleParams) -> E.Picture:
+    """Frame ``index`` of a clip as the video command reads it (its frame source and
+    frame density), ready for the still engine: the first frame of a render started
+    there."""
+    from .. import density as D
+    from ..io.frames import open_source
+    from ..limits import check_dots
+
+    src = open_source(str(path), start=index, frames=1)
+    try:
+        got = next(iter(src), None)
+    finally:
+        src.close()
+    if got is None:
+        raise LbganimError(f"frame {index} cannot be read from the clip")
+    rho, grey = D.frame_density(got[1], dp)
+    check_dots(sp, rho.shape[1], rho.shape[0], float(np.sum(rho, dtype=np.float64)), what=f"frame {index}")
+    return E.Picture(str(path), grey, rho, dp)

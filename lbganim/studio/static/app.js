@@ -1,0 +1,267 @@
+// lbganim studio: the page. Talks to the server over one WebSocket (JSON requests, binary
+// point updates) and a few token-guarded HTTP routes. No build step, nothing from the network.
+const token = new URLSearchParams(location.search).get("token") || "";
+const $ = (id) => document.getElementById(id);
+const canvas = $("canvas");
+const ctx = canvas.getContext("2d");
+
+// what the page measured, for people and for the browser test
+const studio = window.studio = {
+  updates: 0, lastGen: -1, dots: 0, iteration: 0, exact: false, files: {}, errors: {},
+  opened: null, previewFrames: [], previewPlayed: 0, log: [],
+  timing: { firstUpdate: null, updatesPerSecond: null, changeLatency: null },
+};
+let tOpen = null, tChange = null, runStart = null, runCount = 0, dotScale = 1.0;
+
+function log(line) {
+  studio.log.push(line);
+  console.log("studio: " + line);
+  $("timing").textContent = studio.log.slice(-3).join(" · ");
+}
+
+function url(path) { return path + (path.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token); }
+
+function say(text) { $("message").textContent = text || ""; }
+
+// -- the socket ----------------------------------------------------------------------
+let ws;
+function connect() {
+  ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(token)}`);
+  ws.binaryType = "arraybuffer";
+  ws.onmessage = (ev) => (typeof ev.data === "string" ? onJson(JSON.parse(ev.data)) : onPoints(ev.data));
+  ws.onclose = () => say("the studio closed the connection (reload the page)");
+  return new Promise((resolve) => { ws.onopen = resolve; });
+}
+function request(msg) { ws.send(JSON.stringify(msg)); }
+
+const HEADER = 36;
+function decode(buf) {
+  const v = new DataView(buf);
+  const n = v.getUint32(16, true);
+  return {
+    kind: v.getUint32(4, true), gen: v.getUint32(8, true), iteration: v.getUint32(12, true), n,
+    error: v.getFloat32(20, true), width: v.getUint32(24, true), height: v.getUint32(28, true),
+    frame: v.getUint32(32, true),
+    xy: new Float32Array(buf, HEADER, 2 * n), d: new Float32Array(buf, HEADER + 8 * n, n),
+  };
+}
+
+function draw(u) {
+  if (canvas.width !== u.width || canvas.height !== u.height) {
+    canvas.width = u.width; canvas.height = u.height;
+  }
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, u.width, u.height);
+  ctx.fillStyle = "#000";
+  ctx.beginPath();
+  const xy = u.xy, d = u.d;
+  for (let i = 0; i < u.n; i++) {
+    const r = 0.5 * d[i] * dotScale, x = xy[2 * i], y = xy[2 * i + 1];
+    ctx.moveTo(x + r, y);
+    ctx.arc(x, y, r, 0, 6.283185307179586);
+  }
+  ctx.fill();
+  $("hint").hidden = true;
+}
+
+function onPoints(buf) {
+  const u = decode(buf);
+  const now = performance.now();
+  if (u.kind === 3) { studio.previewFrames[u.frame] = u; return; }
+  if (u.gen !== studio.lastGen) {
+    // the first update of a new run
+    studio.lastGen = u.gen;
+    runStart = now; runCount = 0;
+    if (tOpen !== null) {
+      studio.timing.firstUpdate = (now - tOpen) / 1000;
+      log(`first update ${studio.timing.firstUpdate.toFixed(3)} s after opening`);
+      tOpen = null;
+    }
+    if (tChange !== null) {
+      studio.timing.changeLatency = (now - tChange) / 1000;
+      log(`change to first update ${studio.timing.changeLatency.toFixed(3)} s`);
+      tChange = null;
+    }
+  }
+  runCount += 1;
+  studio.updates += 1;
+  if (u.kind === 2 && runCount > 2 && now > runStart) {
+    studio.timing.updatesPerSecond = (runCount - 1) / ((now - runStart) / 1000);
+    log(`${studio.timing.updatesPerSecond.toFixed(1)} updates/s at ${u.n} dots`);
+  }
+  draw(u);
+  studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
+  $("iteration").textContent = u.iteration;
+  $("dots").textContent = u.n;
+  $("error").textContent = u.error.toFixed(4);
+  $("state").textContent = u.kind === 2 ? "converged (the command's points)" : "iterating…";
+}
+
+function onJson(m) {
+  if (m.type === "error") {
+    if (m.key) { fieldError(m.key, m.message); } else { say(m.message); }
+    studio.errors[m.key || ""] = m.message;
+  } else if (m.type === "ok") {
+    fieldError(m.key, "");
+  } else if (m.type === "opened") {
+    studio.opened = m;
+    say("");
+    $("name").textContent = `${m.name} (${m.width}×${m.height}${m.kind === "video" ? `, ${m.frames ?? "?"} frames` : ""})`;
+    $("video").hidden = m.kind !== "video";
+    if (m.kind === "video") { $("scrub").max = Math.max((m.frames || 1) - 1, 0); $("scrub").value = 0; $("frameno").textContent = 0; }
+  } else if (m.type === "file") {
+    studio.files[m.what] = m.url;
+    const a = document.createElement("a");
+    a.href = url(m.url); a.download = m.name; a.textContent = m.name;
+    $("exported").replaceChildren(a);
+  } else if (m.type === "preview") {
+    if (m.state === "running") { studio.previewFrames = []; $("renderstate").textContent = `preview: rendering ${m.frames} frames…`; pollRender(); }
+    if (m.state === "done") play(m.fps);
+  } else if (m.type === "render") {
+    $("renderstate").textContent = "render: running"; pollRender();
+  } else if (m.type === "done") {
+    $("state").textContent = `converged: ${m.dots} dots, ${m.iterations} iterations (the command's points)`;
+  }
+}
+
+// -- opening -------------------------------------------------------------------------
+async function upload(file) {
+  say(`reading ${file.name}…`);
+  const r = await fetch(url(`/api/upload?name=${encodeURIComponent(file.name)}`), { method: "POST", body: file });
+  const info = await r.json();
+  if (!r.ok) { say(info.error); studio.errors.upload = info.error; return; }
+  open({ file: info.id });
+}
+function open(what) {
+  tOpen = performance.now();
+  request({ op: "open", ...what });
+}
+$("file").onchange = (e) => e.target.files[0] && upload(e.target.files[0]);
+$("sample").onclick = () => open({ sample: true });
+const drop = $("drop");
+drop.ondragover = (e) => { e.preventDefault(); drop.classList.add("over"); };
+drop.ondragleave = () => drop.classList.remove("over");
+drop.ondrop = (e) => { e.preventDefault(); drop.classList.remove("over"); if (e.dataTransfer.files[0]) upload(e.dataTransfer.files[0]); };
+
+// -- the panel, from the parameter table ----------------------------------------------
+function fieldError(key, text) {
+  const f = document.querySelector(`.field[data-key="${key}"]`);
+  if (!f) { if (text) say(text); return; }
+  f.querySelector(".err").textContent = text;
+  f.classList.toggle("bad", !!text);
+}
+
+function control(p) {
+  let el;
+  if (p.kind === "bool") {
+    el = document.createElement("input"); el.type = "checkbox"; el.checked = !!p.default;
+    el.onchange = () => change(p, el.checked);
+  } else if (p.choices) {
+    el = document.createElement("select");
+    for (const c of p.choices) { const o = document.createElement("option"); o.value = o.textContent = c; el.append(o); }
+    el.value = p.default;
+    el.onchange = () => change(p, el.value);
+  } else {
+    el = document.createElement("input"); el.type = "text";
+    el.placeholder = p.default === null ? "(auto)" : (Array.isArray(p.default) ? p.default.join(" ") : String(p.default));
+    el.onchange = () => change(p, el.value.trim());
+  }
+  el.name = p.key;
+  return el;
+}
+
+function change(p, value) {
+  if (p.key === "render.dot_scale") { const v = parseFloat(value); dotScale = v > 0 ? v : 1.0; }
+  tChange = performance.now();
+  request({ op: "set", key: p.key, value });
+}
+
+async function buildPanel() {
+  const r = await fetch(url("/api/params"));
+  const { groups } = await r.json();
+  const panel = $("panel");
+  for (const g of groups) {
+    const fs = document.createElement("fieldset");
+    const lg = document.createElement("legend"); lg.textContent = g.section; lg.title = g.doc; fs.append(lg);
+    const more = document.createElement("details");
+    const sm = document.createElement("summary"); sm.textContent = "more"; more.append(sm);
+    for (const p of g.fields) {
+      const div = document.createElement("div"); div.className = "field"; div.dataset.key = p.key;
+      const lab = document.createElement("label");
+      const span = document.createElement("span"); span.textContent = p.name; span.title = p.flag;
+      lab.append(span, control(p));
+      const help = document.createElement("div"); help.className = "help"; help.textContent = p.help;
+      const err = document.createElement("div"); err.className = "err";
+      div.append(lab, err, help);
+      if (p.key === "stipple.focus") {
+        const b = document.createElement("button"); b.textContent = "pick on the picture";
+        b.onclick = () => { picking = p; say("click the picture to place the focus point"); };
+        div.append(b);
+      }
+      (p.common ? fs : more).append(div);
+    }
+    if (more.children.length > 1) fs.append(more);
+    panel.append(fs);
+  }
+}
+
+let picking = null;
+canvas.onclick = (e) => {
+  if (!picking) return;
+  const r = canvas.getBoundingClientRect();
+  const x = (e.clientX - r.left) * canvas.width / r.width, y = (e.clientY - r.top) * canvas.height / r.height;
+  const v = `${x.toFixed(1)} ${y.toFixed(1)}`;
+  document.querySelector(`[name="${picking.key}"]`).value = v;
+  change(picking, v); picking = null; say("");
+};
+
+// -- exports -------------------------------------------------------------------------
+for (const b of document.querySelectorAll("[data-export]")) b.onclick = () => request({ op: "export", what: b.dataset.export });
+
+// -- video ---------------------------------------------------------------------------
+$("scrub").oninput = () => { $("frameno").textContent = $("scrub").value; };
+$("scrub").onchange = () => { tChange = performance.now(); request({ op: "frame", index: +$("scrub").value }); };
+$("preview").onclick = () => request({ op: "preview", seconds: +$("span").value });
+$("render").onclick = () => request({ op: "render" });
+$("cancel").onclick = () => fetch(url("/api/render/cancel"), { method: "POST" });
+
+let polling = false;
+async function pollRender() {
+  if (polling) return;
+  polling = true;
+  try {
+    for (;;) {
+      const s = await (await fetch(url("/api/render"))).json();
+      studio.render = s;
+      $("progress").value = s.progress ?? 0;
+      $("cancel").disabled = s.state !== "running";
+      $("renderstate").textContent = `${s.kind || ""}: ${s.state} ${s.frames ?? ""}/${s.total ?? "?"} ${s.message || ""}`;
+      if (s.state !== "running") {
+        if (s.kind === "render" && s.state === "done") {
+          $("downloads").replaceChildren(...s.outputs.map((n) => {
+            const a = document.createElement("a"); a.href = url(`/api/render/files/${n}`); a.textContent = n; a.download = n; return a;
+          }));
+        }
+        break;
+      }
+      await new Promise((r) => setTimeout(r, 300));
+    }
+  } finally { polling = false; }
+}
+
+function play(fps) {
+  const frames = studio.previewFrames.filter(Boolean);
+  let k = 0;
+  const timer = setInterval(() => {
+    if (k >= frames.length) { clearInterval(timer); $("renderstate").textContent = `preview: played ${frames.length} frames`; return; }
+    draw(frames[k]); studio.previewPlayed = ++k;
+    $("dots").textContent = frames[k - 1].n; $("state").textContent = `preview frame ${k}/${frames.length}`;
+  }, 1000 / (fps || 24));
+}
+
+// -- start ---------------------------------------------------------------------------
+await buildPanel();
+await connect();
+const first = new URLSearchParams(location.search).get("open");
+if (first) open(first === "sample" ? { sample: true } : { file: first });
+studio.ready = true;
