@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench report clean
+.PHONY: setup demo test bench report studio clean
 
 setup: $(STAMP)
 
@@ -25,6 +25,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m lbganim bench
+
+# the studio (a local web page) on the sample picture; Ctrl-C stops it
+studio: $(STAMP)
+	$(PY) -m lbganim studio $$($(PY) -c 'from lbganim.image import sample; print(sample())')
 
 report: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,plots]'

@@ -126,6 +126,11 @@ def test_still_live_change_and_exports(page, server, tmp_path):
     a, b = load_points(again), load_points(npz)
     for k in ("xy", "diameter", "id"):
         np.testing.assert_array_equal(a[k], b[k])
+    page.click("#plotterbox summary")
+    page.click("#plotbtn")
+    page.wait_for_function("window.studio.plot", timeout=60_000)
+    plot = page.evaluate("window.studio.plot")
+    assert plot.startswith(f"{dots2} strokes on 297x210 mm") and plot.endswith("to plot")
     timing = page.evaluate("window.studio.timing")
     assert timing["firstUpdate"] is not None and timing["changeLatency"] is not None
 

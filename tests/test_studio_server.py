@@ -227,3 +227,16 @@ def test_render_is_the_video_command(client, studio, tmp_path):
     assert len(ours) == 6
     for p in ours:
         assert p.read_bytes() == (cli_dir / p.name).read_bytes(), p.name
+
+
+def test_two_tabs_at_once(client, studio, tmp_path):
+    pic = _png(tmp_path / "grad.png")
+    t = studio.token
+    info = client.post(f"/api/upload?name=grad.png&token={t}", content=pic.read_bytes()).json()
+    with client.websocket_connect(f"/ws?token={t}") as a, client.websocket_connect(f"/ws?token={t}") as b:
+        a.send_text(json.dumps({"op": "set", "key": "stipple.size", "value": "3"}))
+        assert json.loads(a.receive_text())["type"] == "ok"
+        for ws in (a, b):
+            ws.send_text(json.dumps({"op": "open", "file": info["id"]}))
+        ends = [_until_exact(ws)[-1]["n"] for ws in (a, b)]
+    assert ends[0] > ends[1] > 0  # each tab its own values and run

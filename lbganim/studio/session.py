@@ -110,6 +110,8 @@ class Session:
             asyncio.create_task(self._reporting(self.preview(float(msg.get("seconds", 2.0)))))
         elif op == "render":
             await self.render()
+        elif op == "plotter":
+            await self.plotter_preview()
         elif op == "hello":
             self.send({"type": "hello"})
         else:
@@ -204,6 +206,26 @@ class Session:
                                     plotter=pp)
         self.send({"type": "file", "what": what, "name": out.name,
                    "url": f"/files/exports/{out.name}"})
+
+    async def plotter_preview(self):
+        """The plotter SVG's layout and pen order: the page, the margin, the dots in
+        order (their pen-up travel) and the time estimate."""
+        from ..plotter import PenLayer, plot
+
+        if self.input is None:
+            raise LbganimError("open a picture first")
+        b = self.built()
+        res = await asyncio.to_thread(self._exact, b)
+        pp = b["plotter"].replace(plotter=True)
+        ds = b["render"].dot_scale
+        pl = await asyncio.to_thread(plot, [PenLayer(res.xy, res.diameter)], res.width, res.height,
+                                     pp, dot_scale=ds)
+        order = pl.orders[0]
+        xy = pl.layout.to_mm(np.asarray(res.xy, np.float64))[order]
+        d = np.asarray(res.diameter)[order] * pl.layout.scale * ds
+        self.send({"type": "plotter", "page": [pl.layout.page_w, pl.layout.page_h],
+                   "margin": pp.margin, "pen": pp.pen_width, "summary": pl.summary(),
+                   "xy": np.round(xy, 2).ravel().tolist(), "d": np.round(d, 3).tolist()})
 
     def _exact(self, b):
         """The command's points for the current values (the last cold run if it is theirs)."""

@@ -11,7 +11,7 @@ const studio = window.studio = {
   opened: null, previewFrames: [], previewPlayed: 0, log: [],
   timing: { firstUpdate: null, updatesPerSecond: null, changeLatency: null },
 };
-let tOpen = null, tChange = null, runStart = null, runCount = 0, dotScale = 1.0;
+let tOpen = null, tChange = null, runStart = null, runCount = 0, lastLive = null, dotScale = 1.0;
 
 function log(line) {
   studio.log.push(line);
@@ -83,11 +83,12 @@ function onPoints(buf) {
       tChange = null;
     }
   }
-  runCount += 1;
   studio.updates += 1;
-  if (u.kind === 2 && runCount > 2 && now > runStart) {
-    studio.timing.updatesPerSecond = (runCount - 1) / ((now - runStart) / 1000);
-    log(`${studio.timing.updatesPerSecond.toFixed(1)} updates/s at ${u.n} dots`);
+  if (u.kind === 1) { runCount += 1; lastLive = now; }
+  if (u.kind === 2 && runCount > 2 && lastLive > runStart) {
+    // the live updates of this run (a warm run's; the cold run after it is not streamed)
+    studio.timing.updatesPerSecond = (runCount - 1) / ((lastLive - runStart) / 1000);
+    log(`${studio.timing.updatesPerSecond.toFixed(1)} live updates/s, ending at ${u.n} dots`);
   }
   draw(u);
   studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
@@ -119,6 +120,8 @@ function onJson(m) {
     if (m.state === "done") play(m.fps);
   } else if (m.type === "render") {
     $("renderstate").textContent = "render: running"; pollRender();
+  } else if (m.type === "plotter") {
+    drawPlot(m);
   } else if (m.type === "done") {
     $("state").textContent = `converged: ${m.dots} dots, ${m.iterations} iterations (the command's points)`;
   }
@@ -217,6 +220,30 @@ canvas.onclick = (e) => {
 
 // -- exports -------------------------------------------------------------------------
 for (const b of document.querySelectorAll("[data-export]")) b.onclick = () => request({ op: "export", what: b.dataset.export });
+
+// -- plotter page preview: page, margins, pen-up travel (faint), the dots, the time ---
+$("plotbtn").onclick = () => request({ op: "plotter" });
+function drawPlot(m) {
+  const c = $("plot"), g = c.getContext("2d");
+  const [pw, ph] = m.page, s = Math.min(560 / pw, 560 / ph);
+  c.width = Math.round(pw * s); c.height = Math.round(ph * s);
+  g.fillStyle = "#fff"; g.fillRect(0, 0, c.width, c.height);
+  g.strokeStyle = "#aaa"; g.setLineDash([4, 4]);
+  g.strokeRect(m.margin * s, m.margin * s, (pw - 2 * m.margin) * s, (ph - 2 * m.margin) * s);
+  g.setLineDash([]);
+  const xy = m.xy, n = m.d.length;
+  g.strokeStyle = "rgba(30, 110, 230, 0.25)"; g.lineWidth = 0.5; g.beginPath();
+  for (let i = 0; i < n; i++) (i ? g.lineTo : g.moveTo).call(g, xy[2 * i] * s, xy[2 * i + 1] * s);
+  g.stroke();
+  g.fillStyle = "#000"; g.beginPath();
+  for (let i = 0; i < n; i++) {
+    const r = Math.max(0.5 * m.d[i] * s, 0.3), x = xy[2 * i] * s, y = xy[2 * i + 1] * s;
+    g.moveTo(x + r, y); g.arc(x, y, r, 0, 6.283185307179586);
+  }
+  g.fill();
+  $("plotsummary").textContent = m.summary;
+  studio.plot = m.summary;
+}
 
 // -- video ---------------------------------------------------------------------------
 $("scrub").oninput = () => { $("frameno").textContent = $("scrub").value; };
