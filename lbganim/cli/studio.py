@@ -48,6 +48,7 @@ def run(args) -> int:
         sock = socket.socket(socket.AF_INET6 if ":" in args.host else socket.AF_INET)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind((args.host, args.port))
+        sock.listen(128)  # connections wait in the backlog until the server accepts them
     except OSError as e:
         raise LbganimError(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}") from None
     try:

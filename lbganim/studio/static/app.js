@@ -175,7 +175,7 @@ function control(p) {
 
 function change(p, value) {
   if (p.key === "render.dot_scale") { const v = parseFloat(value); dotScale = v > 0 ? v : 1.0; }
-  tChange = performance.now();
+  if (studio.opened) tChange = performance.now();
   request({ op: "set", key: p.key, value });
 }
 
