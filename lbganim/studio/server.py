@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hmac
 import itertools
-import json
 import re
 import secrets
 import threading
@@ -129,7 +128,7 @@ class Studio:
         return {k: v for k, v in info.items() if k != "path"}
 
     def sample(self) -> dict:
-        from ..image import sample
+        sample = image_reader().sample
 
         for info in self.inputs.values():
             if info.get("sample"):
@@ -141,9 +140,20 @@ class Studio:
         return info
 
 
+def image_reader():
+    """The package's one image reader module (lbganim.io.image, formerly lbganim.image)."""
+    try:
+        from ..io import image
+    except ImportError:
+        from .. import image
+    return image
+
+
 def probe_picture(path, max_pixels) -> dict:
-    from ..image import check_file, read_header, read_image
     from ..limits import STIPPLE_BYTES_PER_PIXEL
+
+    reader = image_reader()
+    check_file, read_header, read_image = reader.check_file, reader.read_header, reader.read_image
 
     check_file(path)
     head = read_header(path)
@@ -292,6 +302,3 @@ def hosts_for(host: str, port: int) -> list[str]:
             pass
     return [f"{n}:{port}" for n in names] + ([f"{n}" for n in names] if port == 80 else [])
 
-
-def dumps(obj) -> str:
-    return json.dumps(obj, separators=(",", ":"))

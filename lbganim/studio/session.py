@@ -133,9 +133,9 @@ class Session:
         except LbganimError as e:
             raise LbganimError(str(e)) from None
         if built["stipple"].size_model == "map":
-            from ..image import check_file
+            from .server import image_reader
 
-            check_file(built["stipple"].size_map)
+            image_reader().check_file(built["stipple"].size_map)
         old = self.built()
         self.values = values
         self.send({"type": "ok", "key": key})

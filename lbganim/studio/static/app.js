@@ -90,7 +90,9 @@ function onPoints(buf) {
     studio.timing.updatesPerSecond = (runCount - 1) / ((lastLive - runStart) / 1000);
     log(`${studio.timing.updatesPerSecond.toFixed(1)} live updates/s, ending at ${u.n} dots`);
   }
+  const t0 = performance.now();
   draw(u);
+  studio.drawMs = performance.now() - t0;  // the canvas's cost of the last update
   studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
   $("iteration").textContent = u.iteration;
   $("dots").textContent = u.n;
