@@ -81,6 +81,8 @@ def test_foreign_host_and_origin_are_refused(client, studio):
     with pytest.raises(WebSocketDisconnect):
         with client.websocket_connect(f"/ws?token={t}", headers={"origin": "http://evil.example"}) as ws:
             ws.receive_text()
+    # a DNS name that points here is not this server's name (DNS rebinding)
+    assert client.get(f"/api/params?token={t}", headers={"host": "127.0.0.1.nip.io:80"}).status_code == 403
     with client.websocket_connect(f"/ws?token={t}", headers={"origin": f"http://{HOST}"}) as ws:
         ws.send_text(json.dumps({"op": "hello"}))
         assert json.loads(ws.receive_text())["type"] == "hello"
@@ -240,3 +242,13 @@ def test_two_tabs_at_once(client, studio, tmp_path):
             ws.send_text(json.dumps({"op": "open", "file": info["id"]}))
         ends = [_until_exact(ws)[-1]["n"] for ws in (a, b)]
     assert ends[0] > ends[1] > 0  # each tab its own values and run
+
+
+def test_every_address_takes_ip_literals_only(studio):
+    app = create_app(studio, hosts=["127.0.0.1:8765", "localhost:8765"], port=8765, any_ip=True)
+    t = studio.token
+    with TestClient(app, base_url="http://192.168.1.20:8765") as c:
+        assert c.get(f"/api/params?token={t}").status_code == 200
+        assert c.get(f"/api/params?token={t}", headers={"host": "192.168.1.20:9999"}).status_code == 403
+        assert c.get(f"/api/params?token={t}", headers={"host": "evil.example:8765"}).status_code == 403
+        assert c.get(f"/api/params?token={t}", headers={"origin": "http://10.0.0.1:8765"}).status_code == 403

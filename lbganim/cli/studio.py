@@ -58,7 +58,8 @@ def run(args) -> int:
         if args.input:
             info = studio.add_input(Path(args.input), Path(args.input).name)
             first = f"&open={info['id']}"
-        app = create_app(studio, hosts=hosts_for(args.host, port), port=port)
+        app = create_app(studio, hosts=hosts_for(args.host, port), port=port,
+                         any_ip=args.host in ("0.0.0.0", "::"))
         shown = "127.0.0.1" if args.host == "0.0.0.0" else args.host
         url = f"http://{shown}:{port}/?token={studio.token}{first}"
         print(f"studio: {url}", flush=True)

@@ -30,19 +30,36 @@ MAX_PIXELS = 40_000_000
 class Guard:
     """ASGI middleware: token, Host and Origin checks on every request and WebSocket."""
 
-    def __init__(self, app, token: str, hosts, cookie: str):
+    def __init__(self, app, token: str, hosts, cookie: str, *, any_ip_port: int | None = None):
         self.app = app
         self.token = token
         self.hosts = set(hosts)
-        self.origins = {f"http://{h}" for h in self.hosts}
         self.cookie = cookie
+        self.any_ip_port = any_ip_port
+
+    def known_host(self, host: str) -> bool:
+        """One of the server's names, or (listening on every address) any IP address with
+        the server's port: an address literal cannot be re-pointed by DNS."""
+        if host in self.hosts:
+            return True
+        if self.any_ip_port is None:
+            return False
+        import ipaddress
+
+        name, _, port = host.rpartition(":")
+        try:
+            ipaddress.ip_address(name.strip("[]"))
+        except ValueError:
+            return False
+        return port == str(self.any_ip_port)
 
     def allowed(self, scope) -> str | None:
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        if headers.get("host", "") not in self.hosts:
+        host = headers.get("host", "")
+        if not self.known_host(host):
             return "unknown Host"
         origin = headers.get("origin")
-        if origin is not None and origin not in self.origins:
+        if origin is not None and origin != f"http://{host}":
             return "foreign Origin"
         qs = parse_qs(scope.get("query_string", b"").decode("latin-1"))
         given = (qs.get("token") or [""])[0]
@@ -185,8 +202,9 @@ def probe_video(path) -> dict:
     return dict(kind="video", width=int(w), height=int(h), frames=n, fps=fps)
 
 
-def create_app(studio: Studio, *, hosts, port: int = 0):
-    """The ASGI app of ``studio``, answering only for ``hosts`` (``name:port`` strings)."""
+def create_app(studio: Studio, *, hosts, port: int = 0, any_ip: bool = False):
+    """The ASGI app of ``studio``, answering only for ``hosts`` (``name:port`` strings),
+    and with ``any_ip`` for every IP address at ``port`` too (listening on 0.0.0.0)."""
     import asyncio
 
     from starlette.applications import Starlette
@@ -285,7 +303,7 @@ def create_app(studio: Studio, *, hosts, port: int = 0):
         Mount("/static", StaticFiles(directory=STATIC)),
     ]
     app = Starlette(routes=routes)
-    return Guard(app, studio.token, hosts, cookie)
+    return Guard(app, studio.token, hosts, cookie, any_ip_port=port if any_ip else None)
 
 
 def hosts_for(host: str, port: int) -> list[str]:
@@ -293,12 +311,5 @@ def hosts_for(host: str, port: int) -> list[str]:
     names = {host}
     if host in ("127.0.0.1", "localhost", "0.0.0.0", "::1"):
         names |= {"127.0.0.1", "localhost"}
-    if host == "0.0.0.0":
-        import socket
-
-        try:
-            names |= {socket.gethostname(), socket.gethostbyname(socket.gethostname())}
-        except OSError:
-            pass
     return [f"{n}:{port}" for n in names] + ([f"{n}" for n in names] if port == 80 else [])
 
