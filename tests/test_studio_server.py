@@ -17,6 +17,7 @@ from starlette.testclient import TestClient  # noqa: E402
 from starlette.websockets import WebSocketDisconnect  # noqa: E402
 
 from lbganim.cli import main  # noqa: E402
+from lbganim.cli.studio import front_end  # noqa: E402
 from lbganim.io.points import load_points  # noqa: E402
 from lbganim.studio import engine as E  # noqa: E402
 from lbganim.studio.server import Studio, create_app  # noqa: E402
@@ -26,7 +27,8 @@ HOST = "testserver"
 
 @pytest.fixture
 def studio(tmp_path):
-    return Studio(tmp_path / "out", warm=False, max_upload=2_000_000, max_pixels=4_000_000)
+    return Studio(tmp_path / "out", commands=front_end(), warm=False, max_upload=2_000_000,
+                  max_pixels=4_000_000)
 
 
 @pytest.fixture

@@ -53,7 +53,7 @@ def run(args) -> int:
         raise LbganimError(f"cannot listen on {args.host}:{args.port}: {e.strerror or e}") from None
     try:
         port = sock.getsockname()[1]
-        studio = Studio(out)
+        studio = Studio(out, commands=front_end())
         first = ""
         if args.input:
             info = studio.add_input(Path(args.input), Path(args.input).name)
@@ -84,3 +84,26 @@ def run(args) -> int:
             shutil.rmtree(out, ignore_errors=True)
     print("lbganim studio: stopped", file=sys.stderr)
     return 130
+
+
+def front_end():
+    """What the studio takes from the commands (the library does not import the CLI):
+    the video command's reading of an argument list and the image command's writers."""
+    from types import SimpleNamespace
+
+    from .image import write_outputs
+
+    return SimpleNamespace(check_video=check_video, write_outputs=write_outputs)
+
+
+def check_video(argv: list[str]):
+    """The parameter groups ``lbganim video ARGV`` would run with, read by its own parser
+    and resolution (a bad value raises the message the command would print)."""
+    from . import build_parser
+    from . import video
+
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit:
+        raise LbganimError(f"the video command refused: {' '.join(argv)}") from None
+    return video.resolve_groups(args)

@@ -18,7 +18,8 @@ from ..errors import LbganimError
 def video_argv(input, config, *, outputs=(), points_dir=None, start: int = 0,
                frames: int | None = None) -> list[str]:
     """The ``lbganim video`` argument list of a studio render: the one place the studio
-    speaks to the video pipeline (checked by the command's own parser, :func:`check`)."""
+    speaks to the video pipeline (checked by the command's own parser before it runs:
+    ``Studio.commands.check_video``)."""
     argv = ["video", str(input), "--config", str(config), "-q"]
     for o in outputs:
         argv += ["-o", str(o)]
@@ -29,20 +30,6 @@ def video_argv(input, config, *, outputs=(), points_dir=None, start: int = 0,
     if frames is not None:
         argv += ["--frames", str(int(frames))]
     return argv
-
-
-def check(argv: list[str]):
-    """The command's parameters from ``argv``, by its own parser and resolution (a bad
-    value raises the message the command would print)."""
-    from ..cli import build_parser
-    from ..cli import video as V
-
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit:
-        raise LbganimError(f"the video command refused {' '.join(argv)}") from None
-    return V.resolve_groups(args)
 
 
 class Job:

@@ -99,13 +99,20 @@ def safe_name(name: str) -> str:
 
 
 class Studio:
-    """The server's state: its folder, uploads, the job slot."""
+    """The server's state: its folder, uploads, the job slot.
 
-    def __init__(self, out_dir, *, token=None, max_upload=MAX_UPLOAD, max_pixels=MAX_PIXELS,
-                 warm: bool = True):
+    ``commands``: what the studio takes from the command line's own code (the library
+    does not import it): ``check_video(argv)`` reads and checks an ``lbganim video``
+    argument list as the command does, ``write_outputs`` writes ``lbganim image``'s files
+    (see :func:`lbganim.cli.studio.front_end`).
+    """
+
+    def __init__(self, out_dir, *, commands, token=None, max_upload=MAX_UPLOAD,
+                 max_pixels=MAX_PIXELS, warm: bool = True):
         from .jobs import Jobs
 
         self.out = Path(out_dir)
+        self.commands = commands
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "inputs").mkdir(exist_ok=True)
         self.token = token or secrets.token_urlsafe(24)

@@ -199,8 +199,7 @@ class Session:
             write_text(out, table.to_toml(b, sections, header=f"lbganim studio {self.input['name']}"))
         else:
             res = await asyncio.to_thread(self._exact, b)
-            from ..cli.image import write_outputs
-
+            write_outputs = self.studio.commands.write_outputs
             pp = b["plotter"].replace(plotter=(what == "plotter"))
             await asyncio.to_thread(write_outputs, res, [str(out)], b["render"], self.input["name"],
                                     plotter=pp)
@@ -269,7 +268,7 @@ class Session:
         folder, cfg = self._job_folder()
         pdir, video = folder / "points", folder / f"{safe_stem(stem)}.mp4"
         argv = jobs.video_argv(self.input["path"], cfg, outputs=[video], points_dir=pdir)
-        await asyncio.to_thread(jobs.check, argv)
+        await asyncio.to_thread(self.studio.commands.check_video, argv)
         self.studio.jobs.start("render", argv, pdir, self.input.get("frames"),
                                [video, Path(sidecar(video)), cfg], owner=self)
         self.send({"type": "render", "state": "running", "name": stem,
@@ -292,7 +291,7 @@ class Session:
         folder, cfg = self._job_folder()
         pdir = folder / "preview"
         argv = jobs.video_argv(self.input["path"], cfg, points_dir=pdir, start=self.frame, frames=n)
-        await asyncio.to_thread(jobs.check, argv)
+        await asyncio.to_thread(self.studio.commands.check_video, argv)
         job = self.studio.jobs.start("preview", argv, pdir, n, [], owner=self)
         self.send({"type": "preview", "state": "running", "frames": n, "fps": fps})
         state = await asyncio.to_thread(job.wait)
