@@ -28,7 +28,7 @@ bench: $(STAMP)
 
 # the studio (a local web page) on the sample picture; Ctrl-C stops it
 studio: $(STAMP)
-	$(PY) -m lbganim studio $$($(PY) -c 'from lbganim.image import sample; print(sample())')
+	$(PY) -m lbganim studio $$($(PY) -c 'from lbganim.io.image import sample; print(sample())')
 
 report: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,plots]'

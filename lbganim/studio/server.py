@@ -165,11 +165,9 @@ class Studio:
 
 
 def image_reader():
-    """The package's one image reader module (lbganim.io.image, formerly lbganim.image)."""
-    try:
-        from ..io import image
-    except ImportError:
-        from .. import image
+    """The package's one image reader module (:mod:`lbganim.io.image`)."""
+    from ..io import image
+
     return image
 
 

@@ -277,7 +277,7 @@ class Session:
     async def preview(self, seconds: float):
         from . import jobs
         from ..io.points import load_points
-        from ..pipeline import POINTS_NAME
+        from ..video.pipeline import POINTS_NAME
 
         if self.input is None or self.input["kind"] != "video":
             raise LbganimError("open a clip first")
