@@ -23,8 +23,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# every table, also written to docs/benchmarks.md with the date, machine and commit;
+# `make bench BENCH_FLAGS=--quick` for a short check that the report is produced
+BENCH_FLAGS ?=
 bench: $(STAMP)
-	$(PY) -m lbganim bench
+	$(PY) -m lbganim bench --report docs/benchmarks.md $(BENCH_FLAGS)
 
 report: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,plots]'
