@@ -1,4 +1,4 @@
-"""Any input image to a C-contiguous float32 darkness map (DESIGN.md: density and ink).
+"""Any input image to a C-contiguous float32 darkness map (docs/formats.md: density and ink).
 
 Darkness rho = 1 - grey, optionally raised to a gamma, floored at epsilon so white
 areas still carry a little ink (the paper's "minimal grey level", section 3.3).

@@ -179,7 +179,7 @@ class StippleParams(ParamGroup):
 
 @dataclass(frozen=True)
 class DensityParams(ParamGroup):
-    """From an image to the darkness map (DESIGN.md: density and ink)."""
+    """From an image to the darkness map (docs/formats.md: density and ink)."""
 
     section = "density"
     epsilon: float = option(0.01, gt=0.0, hi=1.0, help="minimal darkness, so white areas still get sparse dots")

@@ -2,7 +2,7 @@
 
 Every clip here is generated with a KNOWN motion: frame t shows a continuous texture (a sum of
 sines, i.e. smooth noise) sampled at the pixel centres through the inverse of t steps of the motion,
-so the motion is exact in our coordinate convention (DESIGN.md, "Contracts"). The animation runs
+so the motion is exact in our coordinate convention (docs/formats.md, "Coordinates"). The animation runs
 with OpenCV's estimated flow (or an analytic flow), and is scored with
 :func:`lbganim.metrics.coherence.pair` against the EXACT motion of the previous frame's dots.
 

@@ -2,7 +2,7 @@
 
 Inputs are generated here: a small H.264 clip of a moving texture (96x64, 6 frames, 12 fps) and
 PNG directories. Outputs are read back with imageio / numpy / the XML parser, never with the
-code under test, and the points files are checked against the public contract (DESIGN.md).
+code under test, and the points files are checked against the public contract (docs/formats.md).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Dense optical flow providers and point advection.
 
-Conventions (see ``DESIGN.md``, "Contracts"):
+Conventions (``docs/formats.md``, "Flow" and "Coordinates"):
 
 * Points are in continuous pixel coordinates: (0, 0) is the top-left corner,
   x to the right, y down; pixel (row r, column c) covers [c, c+1) x [r, r+1)

@@ -1,4 +1,4 @@
-"""The points file (DESIGN.md contract): NPZ with xy, diameter, id, width, height [, frame]."""
+"""The points file (docs/formats.md): NPZ with xy, diameter, id, width, height [, frame]."""
 from __future__ import annotations
 
 import io

@@ -1,4 +1,4 @@
-"""Anti-aliased disk splatting (DESIGN.md: drawing dots one OpenCV call each is too slow)."""
+"""Anti-aliased disk splatting (one ``cv2.circle`` call per dot from Python is too slow for video frames)."""
 import numba
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""Voronoi cell statistics over a piecewise-constant density, per site (DESIGN.md facts).
+"""Voronoi cell statistics over a piecewise-constant density, per site (docs/algorithm.md, "Exact cells").
 
 Each site's cell is built exactly as a convex polygon: the domain rectangle clipped by
 the bisectors of nearby sites, found by a ring search over a uniform bucket grid and

@@ -8,7 +8,7 @@ from frame k. The double-precision guard (``PRECISION_LIMIT``, ``check_view``,
 ``check_zoom``, ``max_frames``) refuses views deeper than the arithmetic can draw. The
 zoom as a frame source, with its flow, is :mod:`lbganim.mandelbrot.source`.
 
-Image coordinates follow DESIGN.md: pixel (r, c) covers [c, c+1) x [r, r+1), its centre is
+Image coordinates follow docs/formats.md: pixel (r, c) covers [c, c+1) x [r, r+1), its centre is
 (c + 0.5, r + 0.5); x grows to the right along the real axis and y grows downwards while
 the imaginary part decreases (the usual picture, imaginary axis pointing up).
 """
@@ -24,7 +24,7 @@ from ..errors import LbganimError
 from ..kernels import mandelbrot as _k
 
 #: Narrowest view (complex-plane width) that double precision draws faithfully: below
-#: about 1e-11 the smooth iteration count drifts (DESIGN.md, facts measured).
+#: about 1e-11 the smooth iteration count drifts (a measured limit).
 PRECISION_LIMIT = 1e-11
 #: Default zoom target: the Misiurewicz point M(24, 1) near -0.77568377 + 0.13646737i,
 #: refined by Newton's method on z_25(c) = z_24(c). The set is asymptotically

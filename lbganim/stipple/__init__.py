@@ -52,7 +52,7 @@ class History:
 
 @dataclass
 class Result:
-    """A finished point set (DESIGN.md points file fields) and how it was reached.
+    """A finished point set (the points file's fields, docs/formats.md) and how it was reached.
 
     ``mass_ratio`` is each final cell's mass over its dot's ink.
     """
@@ -71,7 +71,7 @@ class Result:
 
     @classmethod
     def from_points(cls, points: dict, width: int, height: int) -> "Result":
-        """The set a points file holds (DESIGN.md fields), to continue an animation from."""
+        """The set a points file holds (docs/formats.md fields), to continue an animation from."""
         n = len(points["id"])
         return cls(xy=np.asarray(points["xy"], np.float64), diameter=np.asarray(points["diameter"]),
                    id=np.asarray(points["id"], np.int64), width=width, height=height,

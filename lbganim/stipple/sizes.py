@@ -47,5 +47,5 @@ def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, heigh
 
 
 def ink(diameter: np.ndarray) -> np.ndarray:
-    """Ink of a dot: its area pi d^2 / 4 (DESIGN.md)."""
+    """Ink of a dot: its area pi d^2 / 4 (docs/formats.md)."""
     return np.pi * 0.25 * diameter * diameter

@@ -321,7 +321,7 @@ def read_ply_triangles(path):
 
 def height_field(grey: np.ndarray, height: float) -> Mesh:
     """A grid mesh over a height map: the pixel in row r, column c becomes the vertex
-    (c + 0.5, r + 0.5, height * grey[r, c]) (DESIGN.md pixel coordinates), two triangles
+    (c + 0.5, r + 0.5, height * grey[r, c]) (docs/formats.md pixel coordinates), two triangles
     per square of four pixel centres, counter-clockwise seen from +z."""
     grey = np.asarray(grey, dtype=np.float64)
     h, w = grey.shape

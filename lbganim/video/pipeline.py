@@ -6,7 +6,7 @@ Shared by ``lbganim video`` and ``lbganim mandelbrot``. Outputs:
   renamed when the render finishes;
 * a PNG or SVG sequence: a path with ``%06d`` or ``{frame}`` in its name, or a directory
   path ending in ``/`` (PNG); every frame is written atomically when it is finished;
-* ``points_dir``: one points file per frame (``frame_000000.npz``, DESIGN.md contract).
+* ``points_dir``: one points file per frame (``frame_000000.npz``, docs/formats.md).
 
 With ``points_dir`` a render survives interruption: ``resume=True`` re-encodes the
 finished frames from their points files (rendering is deterministic) and continues
