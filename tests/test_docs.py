@@ -6,10 +6,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: the design notes that are not in the repository (spelled so this file does not match)
 OUTSIDE = "DESIGN" + ".md"
-#: packages that the docs announce before they land
-COMING = ("lbganim/studio", "lbganim/styles")
-
-
 def test_readme_is_short():
     assert len((ROOT / "README.md").read_text(encoding="utf-8").splitlines()) <= 150
 
@@ -27,6 +23,6 @@ def test_source_paths_named_in_the_docs_exist():
     for md in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
         text = md.read_text(encoding="utf-8")
         for path in re.findall(r"\b((?:lbganim|tests|configs|samples)/[\w./-]*\w)", text):
-            if not path.startswith(COMING) and not (ROOT / path).exists():
+            if not (ROOT / path).exists():
                 missing.append(f"{md.name}: {path}")
     assert not missing, missing
