@@ -97,13 +97,14 @@ def front_end():
 
 
 def check_video(argv: list[str]):
-    """The parameter groups ``lbganim video ARGV`` would run with, read by its own parser
-    and resolution (a bad value raises the message the command would print)."""
-    from . import build_parser
-    from . import video
+    """The checked render jobs ``lbganim ARGV`` (``argv[0] == "video"``) would run, read by
+    the command's own parser and :func:`lbganim.video.job.jobs_from_namespace` (a bad value
+    raises the message the command would print); nothing is rendered."""
+    from .video import job_from_args
 
+    if not argv or argv[0] != "video":
+        raise LbganimError(f"not a video command: {' '.join(map(str, argv))}")
     try:
-        args = build_parser().parse_args(argv)
+        return job_from_args(argv[1:])
     except SystemExit:
-        raise LbganimError(f"the video command refused: {' '.join(argv)}") from None
-    return video.resolve_groups(args)
+        raise LbganimError(f"the video command refused: {' '.join(map(str, argv))}") from None
