@@ -17,9 +17,14 @@ from typing import Any
 from .errors import LbganimError
 
 
-def option(default, *, lo=None, hi=None, gt=None, choices=None, help="", flag=None, nargs=None):
-    """A dataclass field with its bounds (``lo <= v <= hi``, ``v > gt``) and CLI help."""
-    meta = dict(lo=lo, hi=hi, gt=gt, choices=choices, help=help, flag=flag, nargs=nargs)
+def option(default, *, lo=None, hi=None, gt=None, choices=None, help="", flag=None, nargs=None,
+           decimal=False):
+    """A dataclass field with its bounds (``lo <= v <= hi``, ``v > gt``) and CLI help.
+
+    ``decimal``: a number that may also be given as a decimal string of any length and
+    exponent (kept as the exact text; numbers stay floats)."""
+    meta = dict(lo=lo, hi=hi, gt=gt, choices=choices, help=help, flag=flag, nargs=nargs,
+                decimal=decimal)
     return field(default=default, metadata=meta)
 
 
@@ -36,6 +41,10 @@ def _check(group: str, f: dataclasses.Field, value):
 
 
 def _check_scalar(name, m, value):
+    if isinstance(value, str) and m.get("decimal"):
+        from .mandelbrot.deep import parse_decimal
+
+        value = parse_decimal(value, name)  # compared exactly below
     if isinstance(value, float) and not math.isfinite(value):
         raise LbganimError(f"{name} must be a finite number (got {value})")
     if m["choices"] is not None and value not in m["choices"]:
@@ -70,16 +79,29 @@ def _coerce(group: str, f: dataclasses.Field, value):
     elif kind == "float":
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         value = float(value) if ok else value
+        if not ok and f.metadata.get("decimal") and isinstance(value, str):
+            ok, value = True, _decimal_text(group, f, value)
     elif kind == "tuple":
         n = f.metadata.get("nargs")
+        dec = f.metadata.get("decimal")
         ok = (isinstance(value, (tuple, list)) and (n is None or len(value) == n)
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value))
-        value = tuple(float(v) for v in value) if ok else value
+              and all((isinstance(v, (int, float)) and not isinstance(v, bool))
+                      or (dec and isinstance(v, str)) for v in value))
+        value = tuple(_decimal_text(group, f, v) if isinstance(v, str) else float(v)
+                      for v in value) if ok else value
     else:
         ok = isinstance(value, str)
     if not ok:
         raise LbganimError(f"{group}.{f.name} has the wrong type (got {value!r})")
     return value
+
+
+def _decimal_text(group, f, text):
+    """The exact text of a decimal given as a string (checked: a finite number)."""
+    from .mandelbrot.deep import parse_decimal
+
+    parse_decimal(text, f"{group}.{f.name}")
+    return text.strip()
 
 
 class ParamGroup:
@@ -281,14 +303,26 @@ class MandelbrotParams(ParamGroup):
     """
 
     section = "mandelbrot"
-    center: tuple = option((-0.7756837680090538, 0.1364673682946901), nargs=2,
-                           help="zoom target RE IM, kept at the picture's centre")
-    start_width: float = option(0.04, gt=0.0, help="complex-plane width of frame 0 (4.5 shows the whole set)")
+    center: tuple = option((-0.7756837680090538, 0.1364673682946901), nargs=2, decimal=True,
+                           help="zoom target RE IM (decimals of any length), kept at the "
+                                "picture's centre")
+    start_width: float = option(0.04, gt=0.0, decimal=True,
+                                help="complex-plane width of frame 0 (4.5 shows the whole set)")
+    end_width: float | None = option(None, gt=0.0, decimal=True,
+                                     help="width of the last frame: sets the frame count "
+                                          "(the first frame at or below it is the last)")
     zoom: float = option(1.025, gt=1.0, hi=2.0, help="scale factor per frame")
     frames: int = option(150, lo=1, hi=100_000, help="number of frames")
     resolution: str = option("640x360", help="picture size WIDTHxHEIGHT in pixels")
     supersample: int = option(2, lo=1, hi=4, help="fractal samples per pixel side (anti-aliasing)")
     escape_base: int = option(256, lo=16, hi=1_000_000, help="escape iterations per decade of zoom")
+    max_iterations: int = option(0, lo=0, hi=10_000_000,
+                                 help="iteration budget of every frame (0: escape_base more per "
+                                      "decade of zoom, growing with depth)")
+    bands: str = option("auto", choices=("auto", "fixed", "follow"),
+                        help="band origin: fixed (a function of the count alone), follow (moves "
+                             "with the frame's counts, slowly, so deep frames keep their bands), "
+                             "auto (follow when the zoom goes past 1e-11)")
     fps: float = option(25.0, lo=0.01, hi=240.0, help="frame rate of the outputs")
     period: float = option(0.2, gt=0.0, hi=10.0,
                            help="contour bands: one per factor exp(period) of the escape time")
@@ -310,9 +344,10 @@ class MandelbrotParams(ParamGroup):
 
     def _check_together(self):
         self.size()
-        from .mandelbrot import check_zoom
+        from .mandelbrot.zoom import check_deep_zoom
 
-        check_zoom(self.start_width, self.zoom, self.frames)
+        frames = check_deep_zoom(self)
+        object.__setattr__(self, "frames", frames)
 
 
 GROUPS: dict[str, type[ParamGroup]] = {

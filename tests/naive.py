@@ -160,3 +160,21 @@ def voronoi_neighbours_bruteforce(xy, width, height, min_edge=1e-9):
                 found.add(lab)
         out.append(found)
     return out
+
+
+def smooth_count_mp(cre, cim, max_iter, prec, radius=256.0):
+    """(escape iteration n, smooth count n + 1 - log2(ln|z_n|)) of ``c = cre + i cim`` by the
+    plain iteration ``z <- z^2 + c`` in mpmath at ``prec`` bits; (max_iter + 1, -1.0) when it
+    does not escape within ``max_iter``. ``cre``, ``cim``: mpf or decimal strings."""
+    import mpmath
+
+    with mpmath.workprec(prec):
+        c = mpmath.mpc(mpmath.mpf(cre), mpmath.mpf(cim))
+        z = mpmath.mpc(0)
+        r2 = mpmath.mpf(radius) ** 2
+        for n in range(1, max_iter + 1):
+            z = z * z + c
+            m2 = z.real ** 2 + z.imag ** 2
+            if m2 > r2:
+                return n, n + 1.0 - math.log2(float(mpmath.log(m2)) / 2.0)
+    return max_iter + 1, -1.0

@@ -71,8 +71,9 @@ def _count_frames(path):
 
 
 def test_too_deep_a_zoom_is_refused(capsys):
+    # past the deep renderer's limit (1e-1500): frame 99999 would be about 1e-17618 wide
     rc = main(["mandelbrot", "-o", "never.mp4", "--start-width", "1e-9", "--zoom", "1.5",
-               "--frames", "100", "-q"])
+               "--frames", "100000", "-q"])
     assert rc == 2
     err = capsys.readouterr().err
     assert "precision" in err.lower() and len(err.strip().splitlines()) == 1

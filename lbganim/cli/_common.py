@@ -34,8 +34,10 @@ def _flag(f) -> str:
     return "--" + (f.metadata.get("flag") or f.name).replace("_", "-")
 
 
-def add_group(parser: argparse.ArgumentParser, group: type[P.ParamGroup], *, skip=(), title=None):
-    """One flag per field of ``group``; defaults stay None so config files can fill them."""
+def add_group(parser: argparse.ArgumentParser, group: type[P.ParamGroup], *, skip=(), title=None,
+              rename=None):
+    """One flag per field of ``group``; defaults stay None so config files can fill them.
+    ``rename``: {field: flag name} where two groups of one command share a name."""
     g = parser.add_argument_group(title or f"{group.section} options ([{group.section}] in a config file)")
     for f in fields(group):
         if f.name in skip:
@@ -46,15 +48,17 @@ def add_group(parser: argparse.ArgumentParser, group: type[P.ParamGroup], *, ski
         if default is not None and kind != "bool":
             help_ += f" (default {default})"
         dest = f"{group.section}__{f.name}"
+        flag = "--" + rename[f.name].replace("_", "-") if rename and f.name in rename else _flag(f)
+        dec = f.metadata.get("decimal")
         if kind == "bool":
-            g.add_argument(_flag(f), dest=dest, action=argparse.BooleanOptionalAction, default=None,
+            g.add_argument(flag, dest=dest, action=argparse.BooleanOptionalAction, default=None,
                            help=help_ + f" (default {'on' if default else 'off'})")
         elif kind == "tuple":
-            g.add_argument(_flag(f), dest=dest, type=float, nargs=f.metadata.get("nargs") or "+",
+            g.add_argument(flag, dest=dest, type=str if dec else float, nargs=f.metadata.get("nargs") or "+",
                            default=None, metavar=("X", "Y")[: f.metadata.get("nargs") or 1], help=help_)
         else:
-            typ = {"int": int, "float": float, "str": str}[kind]
-            g.add_argument(_flag(f), dest=dest, type=typ, default=None, help=help_,
+            typ = str if dec else {"int": int, "float": float, "str": str}[kind]
+            g.add_argument(flag, dest=dest, type=typ, default=None, help=help_,
                            metavar=f.name.upper() if kind != "str" or not f.metadata.get("choices") else None,
                            **({"choices": f.metadata["choices"]} if f.metadata.get("choices") else {}))
 

@@ -27,10 +27,14 @@ def add_parser(sub):
     p.add_argument("--density-out", metavar="PATTERN",
                    help="also write each frame's density as a grey PNG (black = full ink): "
                         "dens/%%06d.png, dens/{frame:06d}.png or a directory ending in /")
+    p.add_argument("--counts-out", metavar="PATTERN",
+                   help="also write each frame's smooth iteration counts at the pixel centres as "
+                        "float32 .npy, NaN inside the set (c/%%06d.npy; see docs/mandelbrot.md)")
     C.add_config(p)
     C.add_group(p, MandelbrotParams)
     C.add_group(p, P.AnimateParams, skip=("flow", "flow_scale", "scene_cut", "scene_cut_ratio"))
-    C.add_group(p, P.StippleParams)
+    # --max-iterations is the zoom's escape budget here; the LBG limit gets its own name
+    C.add_group(p, P.StippleParams, rename={"max_iterations": "lbg_max_iterations"})
     C.add_group(p, P.RenderParams)
     p._option_string_actions["--size"].help = (
         f"dot diameter in pixels (size model 'constant'; default {DEFAULT_SIZE} for the zoom)")
@@ -42,27 +46,61 @@ def run(args) -> int:
     from ..pipeline import parse_outputs, print_summary, render_animation
     from ..warmup import warmup
 
-    outputs = parse_outputs(args.output)
-    if not outputs and not args.points_dir and not args.density_out:
-        raise LbganimError("nothing to write: give -o OUT, --points-dir DIR and/or --density-out")
+    singles = _single_pngs(args.output)
+    outputs = parse_outputs([s[1] if s else o for o, s in zip(args.output, singles)])
+    if not outputs and not args.points_dir and not args.density_out and not args.counts_out:
+        raise LbganimError("nothing to write: give -o OUT, --points-dir DIR, --density-out "
+                           "and/or --counts-out")
+    if args.counts_out:
+        from ..io.patterns import FramePattern
+
+        if not str(args.counts_out).endswith((".npy", "/")):
+            raise LbganimError(f"--counts-out {args.counts_out}: give a .npy sequence pattern "
+                               "(c/%06d.npy) or a directory ending in /")
+        FramePattern.parse(args.counts_out, default_ext=".npy")
     if args.stipple__size is None:
         args.stipple__size = None  # config or the zoom's default below
     mp, ap, sp, rp = C.resolve(args, P.MandelbrotParams, P.AnimateParams, P.StippleParams, P.RenderParams)
     sp = _zoom_size_default(args, sp)
     w, h = mp.size()
+    if any(singles) and mp.frames != 1:
+        raise LbganimError(f"-o {next(o for o, s in zip(args.output, singles) if s)}: a single PNG "
+                           f"holds one frame, the zoom has {mp.frames} (give frames/%06d.png)")
     C.check_animation_run(outputs, args.points_dir, mp.frames, [sp.size_map, args.config], sp, rp,
                           (w, h), "the zoom")
     config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
     warmup()
     stats = render_animation(
-        zoom_frames(mp), zoom_animator(mp, sp, ap), outputs, fps=mp.fps, size=(w, h),
+        zoom_frames(mp, counts_out=args.counts_out), zoom_animator(mp, sp, ap), outputs, fps=mp.fps, size=(w, h),
         points_dir=args.points_dir, resume=args.resume, render=rp, config_text=config,
         total=mp.frames, progress=C.show_progress(args), label="zoom", density_out=args.density_out)
+    for single in singles:
+        if single:  # the one frame, written under a temporary pattern, takes its name
+            import os
+
+            os.replace(single[1].replace("%06d", "000000"), single[0])
     if not args.quiet:
         print_summary(stats, outputs, args.points_dir)
         print("time per stage (s/frame): " + ", ".join(
             f"{k} {v / max(stats.frames, 1):.3f}" for k, v in stats.timings.items()), file=sys.stderr)
     return 0
+
+
+def _single_pngs(paths):
+    """Per -o path: (path, temporary pattern) for a plain PNG file (one frame), else None."""
+    import os
+
+    from ..io.patterns import any_field
+
+    out = []
+    for p in paths:
+        p = str(p)
+        if p.lower().endswith(".png") and not any_field(p):
+            head, name = os.path.split(p)
+            out.append((p, os.path.join(head, f".{name}.%06d.png")))
+        else:
+            out.append(None)
+    return out
 
 
 def _zoom_size_default(args, sp):

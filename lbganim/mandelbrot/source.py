@@ -31,16 +31,41 @@ def zoom_darkness(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rho, ((1.0 - rho) * 255.0 + 0.5).astype(np.uint8)
 
 
-def zoom_frames(mp):
+def zoom_frames(mp, counts_out=None, trace=None):
     """Yield (k, darkness float32 (H, W)) of every frame of the zoom ``mp``
     (a :class:`~lbganim.params.MandelbrotParams`); an Animator reads them with
-    :func:`zoom_darkness`."""
+    :func:`zoom_darkness`.
+
+    A zoom that stays within ``PRECISION_LIMIT``, with the fixed band origin and no
+    ``counts_out``, is drawn by the float64 density kernel exactly as always; otherwise
+    every frame's samples are counted first (float64 kernel where the frame is wide enough,
+    perturbation below), then mapped (``lbganim.mandelbrot.frame``).
+
+    Parameters
+    ----------
+    counts_out : str, optional
+        Pattern (``c/%06d.npy``): each frame's smooth counts at the pixel centres, float32,
+        NaN inside.
+    trace : list, optional
+        Receives one dict per frame (width, budget, iterations computed and skipped,
+        seconds).
+    """
+    from .zoom import follows, is_deep
+
     w, h = mp.size()
-    for k in range(mp.frames):
-        view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=mp.center,
-                         start_width=mp.start_width)
-        rho = render_density(view, supersample=mp.supersample, start_width=mp.start_width,
-                             max_iter=escape_budget(view.width, mp.start_width, mp.escape_base),
-                             period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
-                             line_px=mp.line_px)
-        yield k, rho
+    if not (is_deep(mp) or follows(mp) or counts_out or trace is not None):
+        center = tuple(float(v) for v in mp.center)
+        start_width = float(mp.start_width)
+        for k in range(mp.frames):
+            view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=center,
+                             start_width=start_width)
+            rho = render_density(view, supersample=mp.supersample, start_width=start_width,
+                                 max_iter=(mp.max_iterations
+                                           or escape_budget(view.width, start_width, mp.escape_base)),
+                                 period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
+                                 line_px=mp.line_px)
+            yield k, rho
+        return
+    from .frame import ZoomRenderer
+
+    yield from ZoomRenderer(mp, counts_out=counts_out, trace=trace).frames()

@@ -1,0 +1,108 @@
+"""Frames of a zoom at any depth: sample counts, then the band mapping.
+
+Each frame's ss x ss samples per pixel are counted (the float64 kernel while the frame is
+at least ``PRECISION_LIMIT`` wide, perturbation against one reference orbit below it),
+the band origin is updated from them when it follows the view, and the mapping of
+``render_density`` turns them into darkness. One reference orbit, computed for the
+deepest frame's precision and budget, serves every deep frame of the zoom (the centre
+does not move).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import ESCAPE_RADIUS, PRECISION_LIMIT, MandelbrotView, smooth_counts
+from .deep import DeepView, deep_counts
+from .zoom import BandOrigin, follows, frame_budget, frame_width, log10_width
+
+
+def counts_image(mu: np.ndarray) -> np.ndarray:
+    """Smooth counts as saved by ``--counts-out``: float32, NaN inside."""
+    out = mu.astype(np.float32)
+    out[mu < 0.0] = np.nan
+    return out
+
+
+class ZoomRenderer:
+    """The frames of the zoom ``mp`` (a ``MandelbrotParams``), see :func:`frames`."""
+
+    def __init__(self, mp, *, counts_out=None, trace=None):
+        self.mp = mp
+        self.size = mp.size()
+        self.follow = follows(mp)
+        self.origin = BandOrigin()
+        self.ref = None
+        self.trace = trace
+        self.counts = None
+        if counts_out:
+            from ..io.patterns import FramePattern
+
+            self.counts = FramePattern.parse(counts_out, default_ext=".npy")
+
+    def _reference(self, view, max_iter):
+        from .reference import precision_bits, reference_orbit
+
+        mp = self.mp
+        last = mp.frames - 1
+        deepest = DeepView(mp.center, frame_width(mp, last), *self.size)
+        prec = max(precision_bits(view.log2_step), precision_bits(deepest.log2_step))
+        if self.ref is None or not self.ref.covers(view.center, precision_bits(view.log2_step),
+                                                   max_iter):
+            self.ref = reference_orbit(view.center, prec=prec,
+                                       max_iter=max(max_iter, frame_budget(mp, last)),
+                                       bailout2=ESCAPE_RADIUS ** 2)
+        return self.ref
+
+    def sample_counts(self, k: int, ss: int):
+        """(mu, gpx, work) of frame ``k``'s samples (``ss`` per pixel side): smooth counts
+        (-1 inside), gradients in output pixels, iterations (computed, skipped)."""
+        mp = self.mp
+        w, h = self.size
+        max_iter = frame_budget(mp, k)
+        if log10_width(mp, k) >= math.log10(PRECISION_LIMIT):
+            width = float(frame_width(mp, k))
+            cre, cim = (float(v) for v in mp.center)
+            view = MandelbrotView(cre, cim, width, w * ss, h * ss)
+            mu, grad = smooth_counts(view, max_iter=max_iter)
+            return mu, grad * (width / w), (None, None)
+        view = DeepView(mp.center, frame_width(mp, k), w, h)
+        ref = self._reference(view, max_iter)
+        return deep_counts(view, ref, max_iter=max_iter, supersample=ss,
+                           bailout2=ESCAPE_RADIUS ** 2)
+
+    def frame(self, k: int) -> np.ndarray:
+        """Darkness (float32 (H, W)) of frame ``k``; frames must come in order when the band
+        origin follows the view."""
+        from ..kernels.perturbation import darkness_from_counts
+
+        mp = self.mp
+        w, h = self.size
+        t0 = time.perf_counter()
+        mu, gpx, work = self.sample_counts(k, mp.supersample)
+        shift = self.origin.update(mu) if self.follow else 0.0
+        out = np.empty((h, w), dtype=np.float32)
+        darkness_from_counts(mu, gpx, mp.supersample, shift, mp.period, 4.0, mp.paper, mp.ink,
+                             mp.inside, mp.line_px, 0.9, True, out)
+        if self.counts is not None:
+            self._save_counts(k)
+        if self.trace is not None:
+            self.trace.append(dict(frame=k, log10_width=log10_width(mp, k),
+                                   max_iter=frame_budget(mp, k), computed=work[0],
+                                   skipped=work[1], origin=shift,
+                                   seconds=time.perf_counter() - t0))
+        return out
+
+    def _save_counts(self, k):
+        from ..io.atomic import atomic_path
+
+        mu, _, _ = self.sample_counts(k, 1)
+        path = self.counts.path(k)
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.save(f, counts_image(mu))
+
+    def frames(self):
+        for k in range(self.mp.frames):
+            yield k, self.frame(k)

@@ -1,0 +1,261 @@
+"""Deep zoom: perturbation against a direct arbitrary-precision iteration, glitches, guards,
+agreement with the float64 kernel, the band origin, --counts-out and coherence."""
+import math
+
+import numpy as np
+import pytest
+
+mpmath = pytest.importorskip("mpmath")
+
+from naive import smooth_count_mp  # noqa: E402
+from lbganim import mandelbrot as M  # noqa: E402
+from lbganim.cli import main  # noqa: E402
+from lbganim.errors import LbganimError  # noqa: E402
+from lbganim.mandelbrot.deep import DeepView, deep_counts  # noqa: E402
+from lbganim.mandelbrot.places import MISIUREWICZ_24_1 as MIS  # noqa: E402
+from lbganim.mandelbrot.reference import precision_bits, reference_orbit  # noqa: E402
+from lbganim.params import MandelbrotParams  # noqa: E402
+
+B2 = M.ESCAPE_RADIUS ** 2
+
+
+def escape_n(mu):
+    """The escape iteration behind a smooth count ``n + 1 - log2(ln|z_n|)``, 256 < |z_n| <= 256^2."""
+    return math.floor(mu - 1.0 + math.log2(math.log(256.0 ** 2))) if mu >= 0 else None
+
+
+def direct(view, rows, cols, max_iter):
+    """(n, mu) of pixel centres by mpmath, at the kernel's pixel size (53-bit mantissa)."""
+    prec = precision_bits(view.log2_step)
+    sm, se = view.step_binary()
+    out = {}
+    with mpmath.workprec(prec):
+        step = mpmath.ldexp(mpmath.mpf(sm), se)
+        for r in rows:
+            for c in cols:
+                re_ = mpmath.mpf(view.center[0]) + (c + 0.5 - view.out_w / 2) * step
+                im_ = mpmath.mpf(view.center[1]) - (r + 0.5 - view.out_h / 2) * step
+                out[r, c] = smooth_count_mp(re_, im_, max_iter, prec)
+    return out
+
+
+def compare(view, max_iter, rows, cols, center=None):
+    ref = reference_orbit(view.center, prec=precision_bits(view.log2_step), max_iter=max_iter,
+                          bailout2=B2)
+    mu, gpx, work = deep_counts(view, ref, max_iter=max_iter, bailout2=B2)
+    want = direct(view, rows, cols, max_iter)
+    close, n_inside, n_boundary = 0, 0, 0
+    for (r, c), (n, m) in want.items():
+        got = mu[r, c]
+        if m < 0:
+            assert got < 0, (r, c, got)
+            n_inside += 1
+            close += 1
+            continue
+        assert got >= 0, (r, c, got, n, m)
+        if gpx[r, c] < 1e9:
+            assert escape_n(got) == n, (r, c, got, n, m, gpx[r, c])
+        err = abs(got - m)
+        # the count changes gpx per pixel: where that passes 1e6 (closer than 1e-6 pixel to
+        # the set) float64 offsets (relative 1e-16) cannot place the sample to 1e-6 in mu
+        if gpx[r, c] > 1e6:
+            n_boundary += 1
+            assert err <= 1e-12 * gpx[r, c], (r, c, got, m, gpx[r, c])
+        close += err <= 1e-6
+    return close / len(want), n_inside, n_boundary, ref, work
+
+
+@pytest.mark.parametrize("width, max_iter, digits", [
+    ("1e-5", 1500, 40), ("1e-20", 3000, 60), ("1e-60", 6000, 100), ("1e-300", 20000, 340)])
+def test_perturbation_matches_direct_iteration(width, max_iter, digits):
+    center = (MIS[0][:digits], MIS[1][:digits])
+    view = DeepView(center, width, 6, 4)
+    share, _, _, ref, work = compare(view, max_iter, range(4), range(6))
+    assert share >= 0.95
+    assert ref.escaped  # the spiral's centre escapes (a Misiurewicz point is on the boundary,
+    # its float rounding outside)
+    if width != "1e-5":
+        assert work[1] > work[0]  # most iterations are skipped at depth
+
+
+@pytest.mark.parametrize("width", ["1e-5", "1e-20"])
+def test_inside_and_slow_boundary_pixels_match(width):
+    # the cusp of the period-3 mini-brot: interior to the left, parabolic slow escape around
+    im = "0.000003" if width == "1e-5" else "0.000000000000000000003"
+    view = DeepView(("-1.75", im), width, 6, 3)
+    share, n_inside, _, _, _ = compare(view, 1200, range(3), range(6))
+    assert n_inside >= 3 and share == 1.0
+
+
+def test_an_early_escaping_reference_still_matches():
+    # the centre lies 0.45 widths off the spiral's centre: its reference escapes about 90
+    # iterations before the pixels near the spiral, which must rebase to go on (a glitch
+    # without rebasing)
+    width = mpmath.mpf("1e-20")
+    with mpmath.workprec(200):
+        re_ = mpmath.nstr(mpmath.mpf(MIS[0][:60]) + width * 0.45, 50)
+    view = DeepView((re_, MIS[1][:60]), "1e-20", 8, 4)
+    share, _, _, ref, _ = compare(view, 3000, range(4), range(8))
+    assert share >= 0.95
+    mu, _, _ = deep_counts(view, ref, max_iter=3000, bailout2=B2)
+    assert ref.escaped and ref.n_ref < mu.max() - 30
+
+
+def test_shallow_views_agree_with_the_float64_kernel():
+    w, h = 48, 27
+    fv = M.MandelbrotView(*M.DEFAULT_CENTER, 0.01, w, h)
+    mu64, grad64 = M.smooth_counts(fv, max_iter=2000)
+    view = DeepView(tuple(repr(v) for v in M.DEFAULT_CENTER), "0.01", w, h)
+    ref = reference_orbit(view.center, prec=80, max_iter=2000, bailout2=B2)
+    mu, gpx, _ = deep_counts(view, ref, max_iter=2000, bailout2=B2)
+    assert ((mu < 0) == (mu64 < 0)).all()
+    diff = np.abs(mu - mu64)
+    # within 1e-9 wherever float64 can tell (the count changing less than 1e3 per pixel:
+    # most of the frame); closer to the set both kernels round, to about 1e-12 gpx
+    tell = gpx < 1e3
+    assert tell.mean() > 0.9 and (diff[tell] <= 1e-9).all()
+    assert (diff <= 1e-9 + 2e-12 * gpx).all()
+    assert np.allclose(gpx[mu > 0], grad64[mu > 0] * fv.step, rtol=1e-6)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--center", "abc", "0"], "decimal"),
+    (["--center", "nan", "0"], "finite"),
+    (["--start-width", "0"], "> 0"),
+    (["--start-width=-1e-5"], "> 0"),
+    (["--start-width", "inf"], "finite"),
+    (["--start-width", "1e-1600"], "1e-1500"),
+    (["--start-width", "1e-5", "--end-width", "1e-1600", "--zoom", "2"], "1e-1500"),
+])
+def test_bad_deep_requests_get_one_line_before_any_work(args, says, capsys, tmp_path):
+    out = tmp_path / "never.mp4"
+    assert main(["mandelbrot", "-o", str(out), "-q", "--frames", "1", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and says in err, err
+    assert not any(tmp_path.iterdir())
+
+
+def test_decimal_centre_and_widths_round_trip_through_the_config():
+    from lbganim import params as P
+
+    mp = MandelbrotParams(center=(MIS[0][:120], MIS[1][:120]), start_width="1e-1000",
+                          zoom=2.0, frames=1)
+    text = P.to_toml([mp])
+    import tomllib
+
+    back = P.build(MandelbrotParams, tomllib.loads(text)["mandelbrot"])
+    assert back.center == (MIS[0][:120], MIS[1][:120]) and back.start_width == "1e-1000"
+    # the default stays a float pair, written as before
+    assert MandelbrotParams().center == M.DEFAULT_CENTER
+
+
+def test_end_width_sets_the_frame_count():
+    mp = MandelbrotParams(start_width=4.0, zoom=2.0, end_width="1e-3")
+    assert mp.frames == 13  # 4 / 2**12 < 1e-3 <= 4 / 2**11
+    assert MandelbrotParams(start_width=4.0, zoom=2.0, end_width="4").frames == 1
+
+
+def test_width_1e_1000_renders_a_spiral(tmp_path):
+    # the extended exponent range: a width float64 cannot even hold
+    center = (MIS[0], MIS[1])
+    view = DeepView(center, "1e-1000", 24, 14)
+    from lbganim.mandelbrot.zoom import frame_budget  # noqa: F401
+
+    ref = reference_orbit(center, prec=precision_bits(view.log2_step), max_iter=70000,
+                          bailout2=B2)
+    mu, gpx, work = deep_counts(view, ref, max_iter=70000, bailout2=B2)
+    assert (mu > 0).all()
+    # counts grow about 60 per decade at this point: ~ 60000 at 1e-1000
+    assert 50000 < mu.min() < mu.max() < 70000
+    assert mu.max() - mu.min() > 20  # structure, not a flat tone
+    assert work[1] > 10 * work[0]
+    # the same pixels at the float64 scaling limit side agree with a direct spot check
+    want = direct(view, [3], [5], 70000)[3, 5]
+    assert escape_n(mu[3, 5]) == want[0] and abs(mu[3, 5] - want[1]) < 1e-6
+
+
+def test_single_deep_frame_and_counts_out(tmp_path):
+    c = tmp_path / "c" / "%06d.npy"
+    png = tmp_path / "f.png"
+    rc = main(["mandelbrot", "--center", MIS[0][:80], MIS[1][:80], "--start-width", "1e-60",
+               "--frames", "1", "--resolution", "32x18", "-o", str(png), "--counts-out", str(c),
+               "-q"])
+    assert rc == 0 and png.exists()
+    counts = np.load(tmp_path / "c" / "000000.npy")
+    assert counts.shape == (18, 32) and counts.dtype == np.float32
+    view = DeepView((MIS[0][:80], MIS[1][:80]), "1e-60", 32, 18)
+    want = direct(view, [2, 9], [3, 20], M.escape_budget(1e-60, 0.04))
+    for (r, col), (n, m) in want.items():
+        assert abs(counts[r, col] - m) < 1e-3  # float32
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c", "f.png"]
+
+
+def deep_zoom(frames, **kw):
+    return MandelbrotParams(center=(MIS[0][:80], MIS[1][:80]), resolution="96x54",
+                            frames=frames, **kw)
+
+
+def test_band_origin_keeps_deep_frames_readable():
+    from lbganim.mandelbrot.frame import ZoomRenderer
+
+    mp = deep_zoom(6, start_width="1e-40", zoom=1.1)
+    r = ZoomRenderer(mp)
+    assert r.follow  # auto: the zoom is deep
+    prev = None
+    for k, rho in r.frames():
+        assert 0.15 <= rho.mean() <= 0.7, (k, rho.mean())
+        assert rho.std() > 0.1  # bands and filaments, not a flat tone
+        prev = rho
+    # the fixed origin: at counts of ~2500 one band spans ~500 iterations, wider than the
+    # frame's range: nearly flat
+    fixed = ZoomRenderer(mp.replace(bands="fixed"))
+    _, flat = next(fixed.frames())
+    assert flat.std() < prev.std()
+
+
+def test_band_origin_changes_less_than_the_picture():
+    from lbganim.kernels.perturbation import darkness_from_counts
+    from lbganim.mandelbrot.frame import ZoomRenderer
+
+    mp = deep_zoom(8, start_width="1e-40", zoom=1.1)
+    r = ZoomRenderer(mp)
+    w, h = mp.size()
+    origins, darks = [], []
+    for k in range(mp.frames):
+        mu, gpx, _ = r.sample_counts(k, mp.supersample)
+        origins.append(r.origin.update(mu))
+        darks.append((mu, gpx))
+
+    def dark(mu, gpx, shift):
+        out = np.empty((h, w), dtype=np.float32)
+        darkness_from_counts(mu, gpx, mp.supersample, shift, mp.period, 4.0, mp.paper, mp.ink,
+                             mp.inside, mp.line_px, 0.9, True, out)
+        return out
+
+    for k in range(1, mp.frames):
+        mu, gpx = darks[k]
+        new = dark(mu, gpx, origins[k])
+        mapping = np.abs(new - dark(mu, gpx, origins[k - 1])).mean()
+        picture = np.abs(dark(*darks[k - 1], origins[k - 1]) - dark(mu, gpx, origins[k - 1])).mean()
+        assert mapping <= picture, (k, mapping, picture)
+
+
+def test_deep_zoom_stays_coherent():
+    from lbganim.metrics import coherence as PS
+    from lbganim.mandelbrot.source import zoom_animator, zoom_frames
+    from lbganim.params import AnimateParams, StippleParams
+
+    s = 1.05
+    mp = deep_zoom(8, start_width="1e-40", zoom=s)
+    anim = zoom_animator(mp, StippleParams(size=2.5), AnimateParams())
+    pts = []
+    w, h = mp.size()
+    for k, rho in zoom_frames(mp):
+        res = anim.frame(k, rho).result
+        pts.append(dict(xy=res.xy, diameter=res.diameter, id=res.id, width=w, height=h))
+    c = np.array([w / 2, h / 2])
+    rows = [PS.pair(a, b, moved=c + s * (a["xy"] - c)) for a, b in zip(pts, pts[1:])]
+    expected = 1.0 - 1.0 / s ** 2
+    late = np.mean([r["births"] for r in rows[4:]])
+    assert min(r["survival"] for r in rows) >= 0.9
+    assert 0.6 * expected <= late <= 1.5 * expected, late
