@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench report clean
+.PHONY: setup demo demo-deep test bench report clean
 
 setup: $(STAMP)
 
@@ -19,6 +19,10 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(PY) -m lbganim mandelbrot -o out/zoom.mp4 --points-dir out/zoom_points
+
+# the deep zoom: to 1e-60 by perturbation (configs/deep.toml; resumable with --resume)
+demo-deep: $(STAMP)
+	$(PY) -m lbganim mandelbrot --config configs/deep.toml -o out/deep.mp4 --points-dir out/deep_points
 
 test: $(STAMP)
 	$(PY) -m pytest -q

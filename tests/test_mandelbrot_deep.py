@@ -258,3 +258,12 @@ def test_deep_zoom_stays_coherent():
     # 0.98-0.99 and 0.10-0.12; the deep view holds more filaments)
     assert min(r["survival"] for r in rows) >= 0.9
     assert 0.6 * expected <= late <= 1.6 * expected, late
+
+
+def test_deep_request_without_mpmath_names_the_extra(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "mpmath", None)  # import mpmath now fails
+    with pytest.raises(LbganimError, match=r"lbganim\[deep\]"):
+        MandelbrotParams(start_width="1e-20", frames=1)
+    MandelbrotParams(start_width=1e-5, frames=1)  # shallow zooms need no mpmath

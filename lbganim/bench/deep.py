@@ -1,0 +1,60 @@
+"""Deep zoom benchmark: the fractal time of one 640x360 frame (supersample 2, the demo's)
+at widths 1e-5, 1e-20, 1e-60 and 1e-300 about the Misiurewicz point M(24, 1), with the
+iterations computed and skipped by the bilinear approximation.
+
+Every width is drawn by perturbation (1e-5 too, to compare), after one untimed frame that
+compiles the kernels; the reference orbit's time is reported apart. Run with
+``python -m lbganim.bench.deep [WIDTH ...]``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+WIDTHS = ("1e-5", "1e-20", "1e-60", "1e-300")
+
+
+def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
+    import numba
+
+    from ..mandelbrot import ESCAPE_RADIUS
+    from ..mandelbrot.deep import DeepView, deep_counts
+    from ..mandelbrot.places import MISIUREWICZ_24_1 as MIS
+    from ..mandelbrot.reference import precision_bits, reference_orbit
+    from ..mandelbrot.zoom import frame_budget
+    from ..params import MandelbrotParams
+
+    w, h = resolution
+    print(f"deep zoom benchmark: {w}x{h}, supersample {supersample}, numba threads "
+          f"{numba.get_num_threads()}")
+    b2 = ESCAPE_RADIUS ** 2
+    rows = []
+    warm = DeepView(MIS, "1e-30", 16, 9)
+    ref = reference_orbit(MIS, prec=precision_bits(warm.log2_step), max_iter=3000, bailout2=b2)
+    deep_counts(warm, ref, max_iter=3000, supersample=supersample, bailout2=b2)  # compile
+    for width in widths:
+        view = DeepView(MIS, width, w, h)
+        mp = MandelbrotParams(center=MIS, start_width=width, frames=1)
+        max_iter = frame_budget(mp, 0)
+        t0 = time.perf_counter()
+        ref = reference_orbit(MIS, prec=precision_bits(view.log2_step), max_iter=max_iter,
+                              bailout2=b2)
+        t1 = time.perf_counter()
+        mu, _, (done, skipped) = deep_counts(view, ref, max_iter=max_iter,
+                                             supersample=supersample, bailout2=b2)
+        t2 = time.perf_counter()
+        esc = mu[mu >= 0]
+        row = dict(width=width, max_iter=max_iter, reference_s=t1 - t0, frame_s=t2 - t1,
+                   computed=done, skipped=skipped, share_skipped=skipped / max(done + skipped, 1),
+                   mean_count=float(esc.mean()) if esc.size else float("nan"),
+                   inside=float((mu < 0).mean()))
+        rows.append(row)
+        print(f"width {width:>7}: budget {max_iter:6d}, reference {row['reference_s']:6.2f} s, "
+              f"frame {row['frame_s']:6.2f} s, iterations {done + skipped:.3e} "
+              f"({row['share_skipped']:.1%} skipped), mean count {row['mean_count']:.0f}, "
+              f"inside {row['inside']:.1%}")
+    return rows
+
+
+if __name__ == "__main__":
+    run(tuple(sys.argv[1:]) or WIDTHS)
