@@ -214,14 +214,14 @@ def test_band_origin_changes_less_than_the_picture():
     from lbganim.kernels.perturbation import darkness_from_counts
     from lbganim.mandelbrot.frame import ZoomRenderer
 
-    mp = deep_zoom(8, start_width="1e-40", zoom=1.1)
-    r = ZoomRenderer(mp)
+    # through the float64 kernel's depths into perturbation's, at 1.25 per frame
+    mp = deep_zoom(12, start_width="1e-8", zoom=1.25, bands="follow")
+    trace = []
+    r = ZoomRenderer(mp, trace=trace)
+    outs = [rho for _, rho in r.frames()]
+    origins = [t["origin"] for t in trace]
     w, h = mp.size()
-    origins, darks = [], []
-    for k in range(mp.frames):
-        mu, gpx, _ = r.sample_counts(k, mp.supersample)
-        origins.append(r.origin.update(mu))
-        darks.append((mu, gpx))
+    assert origins[-1] > origins[0] + 10  # it moves
 
     def dark(mu, gpx, shift):
         out = np.empty((h, w), dtype=np.float32)
@@ -230,10 +230,11 @@ def test_band_origin_changes_less_than_the_picture():
         return out
 
     for k in range(1, mp.frames):
-        mu, gpx = darks[k]
-        new = dark(mu, gpx, origins[k])
-        mapping = np.abs(new - dark(mu, gpx, origins[k - 1])).mean()
-        picture = np.abs(dark(*darks[k - 1], origins[k - 1]) - dark(mu, gpx, origins[k - 1])).mean()
+        mu, gpx, _ = r.sample_counts(k, mp.supersample)
+        assert np.array_equal(dark(mu, gpx, origins[k]), outs[k])
+        before = dark(mu, gpx, origins[k - 1])
+        mapping = np.abs(outs[k] - before).mean()
+        picture = np.abs(outs[k - 1] - before).mean()
         assert mapping <= picture, (k, mapping, picture)
 
 

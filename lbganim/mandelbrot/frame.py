@@ -19,6 +19,10 @@ from .deep import DeepView, deep_counts
 from .zoom import BandOrigin, follows, frame_budget, frame_width, log10_width
 
 
+#: how many times the band origin's step is halved before it stays put for a frame
+ORIGIN_HALVINGS = 4
+
+
 def counts_image(mu: np.ndarray) -> np.ndarray:
     """Smooth counts as saved by ``--counts-out``: float32, NaN inside."""
     out = mu.astype(np.float32)
@@ -37,6 +41,7 @@ class ZoomRenderer:
         self.ref = None
         self.trace = trace
         self.counts = None
+        self.prev_out = None
         if counts_out:
             from ..io.patterns import FramePattern
 
@@ -82,10 +87,18 @@ class ZoomRenderer:
         w, h = self.size
         t0 = time.perf_counter()
         mu, gpx, work = self.sample_counts(k, mp.supersample)
-        shift = self.origin.update(mu) if self.follow else 0.0
-        out = np.empty((h, w), dtype=np.float32)
-        darkness_from_counts(mu, gpx, mp.supersample, shift, mp.period, 4.0, mp.paper, mp.ink,
-                             mp.inside, mp.line_px, 0.9, True, out)
+
+        def dark(shift):
+            out = np.empty((h, w), dtype=np.float32)
+            darkness_from_counts(mu, gpx, mp.supersample, shift, mp.period, 4.0, mp.paper,
+                                 mp.ink, mp.inside, mp.line_px, 0.9, True, out)
+            return out
+
+        shift = 0.0
+        if self.follow:
+            shift = self._origin_step(mu, dark)
+        out = dark(shift)
+        self.prev_out = out
         if self.counts is not None:
             self._save_counts(k)
         if self.trace is not None:
@@ -94,6 +107,25 @@ class ZoomRenderer:
                                    skipped=work[1], origin=shift,
                                    seconds=time.perf_counter() - t0))
         return out
+
+    def _origin_step(self, mu, dark):
+        """The band origin of this frame: the usual step towards its target, halved (down to
+        no step) while the mapping's change would exceed the picture's own change from the
+        previous frame (both measured as mean absolute darkness change, at the previous
+        origin)."""
+        old = self.origin.value
+        if old is None or self.prev_out is None:
+            return self.origin.update(mu)
+        base = dark(old)
+        picture = float(np.abs(self.prev_out - base).mean())
+        share = 1.0
+        for _ in range(ORIGIN_HALVINGS):
+            cand = self.origin.proposal(mu, share)
+            if float(np.abs(dark(cand) - base).mean()) <= picture:
+                self.origin.value = cand
+                return cand
+            share *= 0.5
+        return old
 
     def _save_counts(self, k):
         from ..io.atomic import atomic_path

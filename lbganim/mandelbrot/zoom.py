@@ -105,22 +105,33 @@ class BandOrigin:
 
     Target: ``max(0, q - BAND_MARGIN)`` with ``q`` the ``BAND_QUANTILE`` quantile of the
     escaped samples' counts; the origin moves ``BAND_FOLLOW_RATE`` of the way to it per frame
-    (the first frame takes it at once), so the mapping changes slowly and smoothly.
-    Deterministic in the frame sequence: a resumed render, which reads every frame again
-    from the first, gets the same origins.
+    (the first frame takes it at once), so the mapping changes slowly and smoothly; the
+    renderer may take a shorter step (``step``) so that the mapping never changes the frame
+    more than the zoom does. Deterministic in the frame sequence: a resumed render, which
+    reads every frame again from the first, gets the same origins.
     """
 
     def __init__(self):
         self.value = None
 
-    def update(self, mu: np.ndarray) -> float:
+    @staticmethod
+    def target(mu: np.ndarray):
+        """The origin the counts ``mu`` ask for (None when no sample escaped)."""
         esc = mu[mu >= 0.0]
-        if esc.size:
-            target = max(0.0, float(np.quantile(esc, BAND_QUANTILE)) - BAND_MARGIN)
-            if self.value is None:
-                self.value = target
-            else:
-                self.value += BAND_FOLLOW_RATE * (target - self.value)
-        elif self.value is None:
-            self.value = 0.0
+        if not esc.size:
+            return None
+        return max(0.0, float(np.quantile(esc, BAND_QUANTILE)) - BAND_MARGIN)
+
+    def proposal(self, mu: np.ndarray, share: float = 1.0) -> float:
+        """The next origin for ``mu``, ``share`` of the usual step (not taken yet)."""
+        t = self.target(mu)
+        if self.value is None:
+            return 0.0 if t is None else t
+        if t is None:
+            return self.value
+        return self.value + share * BAND_FOLLOW_RATE * (t - self.value)
+
+    def update(self, mu: np.ndarray) -> float:
+        """Take the usual step towards ``mu``'s target; returns the new origin."""
+        self.value = self.proposal(mu)
         return self.value
