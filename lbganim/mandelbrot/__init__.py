@@ -5,8 +5,9 @@ turns it into a darkness map with a mapping that involves no per-frame normalisa
 the density of consecutive zoom frames agrees wherever the frames overlap and the analytic
 zoom flow ``F(p) = (s - 1)(p - c)`` about ``zoom_center_pixel(view)`` predicts frame k + 1
 from frame k. The double-precision guard (``PRECISION_LIMIT``, ``check_view``,
-``check_zoom``, ``max_frames``) refuses views deeper than the arithmetic can draw. The
-zoom as a frame source, with its flow, is :mod:`lbganim.mandelbrot.source`.
+``check_zoom``, ``max_frames``) refuses views deeper than the arithmetic can draw; views
+past it are drawn by perturbation (:mod:`lbganim.mandelbrot.deep`). The zoom as a frame
+source, with its flow, is :mod:`lbganim.mandelbrot.source`.
 
 Image coordinates follow DESIGN.md: pixel (r, c) covers [c, c+1) x [r, r+1), its centre is
 (c + 0.5, r + 0.5); x grows to the right along the real axis and y grows downwards while
