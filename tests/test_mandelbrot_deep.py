@@ -268,3 +268,36 @@ def test_deep_request_without_mpmath_names_the_extra(monkeypatch):
     with pytest.raises(LbganimError, match=r"lbganim\[deep\]"):
         MandelbrotParams(start_width="1e-20", frames=1)
     MandelbrotParams(start_width=1e-5, frames=1)  # shallow zooms need no mpmath
+
+
+def test_deep_zoom_resumes_to_the_same_frames(tmp_path, monkeypatch):
+    from lbganim.animate import Animator
+
+    def argv(d):
+        return ["mandelbrot", "--center", MIS[0][:80], MIS[1][:80], "--start-width", "1e-40",
+                "--zoom", "1.1", "--frames", "4", "--resolution", "48x27", "-q",
+                "--points-dir", str(d / "pts"), "--density-out", str(d / "dens") + "/"]
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(argv(a)) == 0
+    original, calls = Animator.frame, []
+
+    def frame(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) > 2:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Animator, "frame", frame)
+    assert main(argv(b)) == 130
+    monkeypatch.undo()
+    assert main(argv(b) + ["--resume"]) == 0
+    names = sorted(p.name for p in (a / "pts").glob("frame_*.npz"))
+    assert len(names) == 4 and names == sorted(p.name for p in (b / "pts").glob("frame_*.npz"))
+    for name in names:
+        pa, pb = np.load(a / "pts" / name), np.load(b / "pts" / name)
+        assert np.array_equal(pa["xy"], pb["xy"]) and np.array_equal(pa["id"], pb["id"])
+    for p in sorted((a / "dens").iterdir()):
+        assert p.read_bytes() == (b / "dens" / p.name).read_bytes()
+    # the exact decimal centre is in the saved config
+    assert MIS[0][:80] in (a / "pts" / "config.toml").read_text()
