@@ -32,6 +32,14 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
     warm = DeepView(MIS, "1e-30", 16, 9)
     ref = reference_orbit(MIS, prec=precision_bits(warm.log2_step), max_iter=3000, bailout2=b2)
     deep_counts(warm, ref, max_iter=3000, supersample=supersample, bailout2=b2)  # compile
+    from ..mandelbrot import MandelbrotView, render_density
+
+    base = MandelbrotView(float(MIS[0]), float(MIS[1]), 1e-5, w, h)
+    budget = frame_budget(MandelbrotParams(center=MIS, start_width="1e-5", frames=1), 0)
+    render_density(MandelbrotView(float(MIS[0]), float(MIS[1]), 1e-5, 16, 9), max_iter=budget)
+    t0 = time.perf_counter()
+    render_density(base, supersample=supersample, max_iter=budget)
+    print(f"float64 kernel at width 1e-5 (the baseline): {time.perf_counter() - t0:.2f} s")
     for width in widths:
         view = DeepView(MIS, width, w, h)
         mp = MandelbrotParams(center=MIS, start_width=width, frames=1)
