@@ -14,7 +14,9 @@ keep it exact and fast:
   *glitch*), or when the reference has escaped (``m`` reaches its end), the sample continues
   from ``dz = z`` against the reference's start ``m = 0``. The glitch is detected by that
   test and redone from the rebased offset, so one reference serves the whole frame, even a
-  reference that escapes long before its neighbours.
+  reference that escapes long before its neighbours. (While offsets are scaled, below,
+  only the reference's end rebases: ``|Z_m| < |dz|`` would need ``|Z_m|`` under 1e-271,
+  which float64 rounds to 0 anyway.)
 - **Bilinear approximation (BLA)**: while ``|dz_m| < R`` the ``2^l`` steps from ``m`` are
   ``dz <- A dz + B dc`` up to a relative error ``EPSILON`` per merged step; ``A``, ``B``,
   ``R`` come from a table built per frame (``bla_table``), the radius accounting for the
