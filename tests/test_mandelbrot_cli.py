@@ -71,8 +71,9 @@ def _count_frames(path):
 
 
 def test_too_deep_a_zoom_is_refused(capsys):
+    # past the deep renderer's limit (1e-1500): frame 99999 would be about 1e-17618 wide
     rc = main(["mandelbrot", "-o", "never.mp4", "--start-width", "1e-9", "--zoom", "1.5",
-               "--frames", "100", "-q"])
+               "--frames", "100000", "-q"])
     assert rc == 2
     err = capsys.readouterr().err
     assert "precision" in err.lower() and len(err.strip().splitlines()) == 1
@@ -128,3 +129,16 @@ def test_density_out_writes_each_frames_density(tmp_path):
 def test_density_out_must_be_a_png_sequence(capsys):
     assert main(["mandelbrot", "--density-out", "dens.mp4", "-q", "--frames", "2"]) == 2
     assert "PNG sequence" in capsys.readouterr().err
+
+
+def test_a_single_png_holds_one_view_only(tmp_path, capsys):
+    out = tmp_path / "f.png"
+    rc = main(["mandelbrot", "--frames", "3", "--resolution", "32x18", "-o", str(out), "-q"])
+    assert rc == 2 and not out.exists() and not any(tmp_path.iterdir())
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a single PNG holds one frame" in err[0] and "3" in err[0]
+    assert main(["mandelbrot", "--frames", "1", "--resolution", "32x18", "-o", str(out), "-q"]) == 0
+    import imageio.v3 as iio
+
+    assert iio.imread(out).shape[:2] == (18, 32)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.config.toml", "f.png"]

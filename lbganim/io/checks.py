@@ -50,15 +50,15 @@ def check_animation_outputs(outputs, points_dir, n: int, density_out=None):
     from .transaction import refuse_collisions
     from ..video.pipeline import POINTS_NAME, density_output
 
-    seqs = [(o.path, o) for o in outputs if o.kind != "video"]
+    seqs = [(o.path, o) for o in outputs if o.kind not in ("video", "still")]
     if density_out is not None:
         seqs.append((f"--density-out {density_out}", density_output(density_out)))
-    named = [(o.path, [o.path]) for o in outputs if o.kind == "video"]
+    named = [(o.path, [o.path]) for o in outputs if o.kind in ("video", "still")]
     # videos of one render share their config beside them when their names differ only
     # in the extension (v.mp4, v.gif: v.config.toml, the same text)
-    configs = sorted({_real(sidecar(o.path)) for o in outputs if o.kind == "video"})
+    configs = sorted({_real(sidecar(o.path)) for o in outputs if o.kind in ("video", "still")})
     for o in outputs:
-        if o.kind == "video":
+        if o.kind in ("video", "still"):
             check_writable(o.path)
             check_writable(sidecar(o.path))
     named += [(f"the config {c}", [c]) for c in configs]
@@ -108,7 +108,7 @@ def check_animation_run(outputs, points_dir, n_frames, inputs, sp, rp, size, wha
     folders = {os.path.dirname(_real(i)) for i in inputs}
     targets = []
     for o in outputs:
-        if o.kind == "video":
+        if o.kind in ("video", "still"):
             check_writable(o.path)
             check_writable(sidecar(o.path))
             targets += [o.path, sidecar(o.path)]

@@ -50,9 +50,13 @@ PREFETCH = 2
 POINTS_NAME = "frame_{:06d}.npz"
 
 
+#: outputs that are one file each, committed together at the end of a run
+SINGLE_FILES = ("video", "still")
+
+
 @dataclass
 class Output:
-    kind: str  # "video", "png", "svg"
+    kind: str  # "video", "png", "svg" (sequences), "still" (one PNG file: a one-frame render)
     path: str
 
     def frame_path(self, index: int) -> Path:
@@ -61,8 +65,11 @@ class Output:
         return FramePattern.parse(self.path).path(index)
 
 
-def parse_outputs(paths) -> list[Output]:
-    """Classify -o arguments; an unknown kind is an error before any work is done."""
+def parse_outputs(paths, *, frames: int | None = None) -> list[Output]:
+    """Classify -o arguments; an unknown kind is an error before any work is done.
+
+    A plain ``.png`` file (no frame field) is one picture: allowed when the render has
+    ``frames == 1`` (a single Mandelbrot view), committed like a video."""
     from ..io.patterns import FramePattern, has_field
 
     out = []
@@ -76,6 +83,11 @@ def parse_outputs(paths) -> list[Output]:
             out.append(Output(ext[1:], p))
         elif ext in VIDEO_EXT:
             out.append(Output("video", p))
+        elif ext == ".png" and frames == 1:
+            out.append(Output("still", p))
+        elif ext == ".png" and frames is not None:
+            raise LbganimError(f"cannot write {p}: a single PNG holds one frame, the render has "
+                               f"{frames} (give a sequence pattern: frames/%06d.png)")
         else:
             raise LbganimError(
                 f"cannot write {p}: use a video (.mp4 .m4v .mov .mkv .gif), a PNG/SVG sequence "
@@ -210,7 +222,7 @@ def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, r
         pdir.mkdir(parents=True, exist_ok=True)
         if config_text is not None and own_folders:
             write_text(pdir / "config.toml", config_text)
-    videos = [o.path for o in outputs if o.kind == "video"]
+    videos = [o.path for o in outputs if o.kind in SINGLE_FILES]
     sidecars = list(dict.fromkeys(sidecar(v) for v in videos)) if config_text is not None else []
     with Transaction(videos + sidecars):  # the configs after the videos they describe
         stats = _FrameLoop(frames, animator, outputs, dens, pdir, rp, size=size, fps=fps, done=done,
@@ -239,7 +251,7 @@ def frame_folders(pdir, outputs, dens=None) -> list:
 
     out = []
     for o in list(outputs) + ([dens] if dens is not None else []):
-        if o.kind != "video":
+        if o.kind not in SINGLE_FILES:
             pat = FramePattern.parse(o.path)
             out.append((pat.folder, pat.matches, o.path))
     if pdir is not None:
@@ -385,7 +397,7 @@ def _resume_point(pdir: Path | None, outputs, first: int, config_text) -> int:
     last = [k for k in (done - 1, done) if k >= first]
     remove_leftovers([pdir / "config.toml"] + [pdir / POINTS_NAME.format(k) for k in last]
                      + [p for o in outputs
-                        for p in ([o.path, sidecar(o.path)] if o.kind == "video"
+                        for p in ([o.path, sidecar(o.path)] if o.kind in SINGLE_FILES
                                   else [o.frame_path(k) for k in last])])
     return done
 
@@ -421,18 +433,21 @@ class FrameWriter:
         except BaseException:
             self.abort()
             raise
-        self.seqs = [o for o in outputs if o.kind != "video"]
+        self.seqs = [o for o in outputs if o.kind not in SINGLE_FILES]
+        self.stills = [o for o in outputs if o.kind == "still"]
 
     def write(self, n: int, dots) -> None:
         """Frame ``n``'s dots (a points-file mapping: ``xy``, ``diameter``, ``ink`` optional)."""
         xy, diameter, ink = dots["xy"], dots["diameter"], dots.get("ink")
         sty = {} if self.style is None else {"style": self.style, "ids": dots.get("id")}
         img = None
-        if self.sinks or any(o.kind == "png" for o in self.seqs):
+        if self.sinks or self.stills or any(o.kind == "png" for o in self.seqs):
             img = self.draw_raster(xy, diameter, ink, self.w, self.h, scale=self.rp.scale,
                                    dot_scale=self.rp.dot_scale, **sty)
             for s in self.sinks:
                 s.write(img)
+            for o in self.stills:  # staged by the run's transaction, committed at its end
+                _write_png(o.path, img)
         for o in self.seqs:
             path = o.frame_path(n)
             if n < self.done and path.exists():
