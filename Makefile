@@ -10,11 +10,14 @@ setup: $(STAMP)
 
 # An editable install compiles none of the package's bytecode: where PYTHONDONTWRITEBYTECODE
 # is set (as on this machine), every lbganim process compiled 17k lines again, about 0.15 s.
+# numba compiles the kernels on their first call (15-27 s a kind of work): lbganim.warmup
+# runs each kind once on tiny inputs, so they are compiled into the cache beside the sources.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
 	$(PY) -m compileall -q lbganim
+	$(PY) -m lbganim.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)

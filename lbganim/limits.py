@@ -133,3 +133,8 @@ def check_dots(sp, width: int, height: int, mass: float | None = None, what: str
         need = math.sqrt(4.0 * m / (math.pi * limit))
         raise LbganimError(f"{flag} {d:g} would give about {expected:,.0f} dots on {where}, more than "
                            f"{limit:,}: use a larger size ({flag} >= {need:.3g})")
+
+
+#: Stroke points of a plotter SVG (about 12 bytes each): beyond this the pen width is far
+#: below the dots' (a spiral of thousands of turns a dot) and the file runs to gigabytes.
+MAX_PLOT_VERTICES = 50_000_000

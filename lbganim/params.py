@@ -123,7 +123,9 @@ class StippleParams(ParamGroup):
     focus: tuple | None = option(None, nargs=2, help="focus point X Y in pixels of the radial model (default: centre)")
     radius: float | None = option(None, gt=0.0, help="distance in pixels over which radial dots grow (default: half diagonal)")
     size_map: str | None = option(None, help="image whose brightness (0..1) sets the dot size of the 'map' model")
-    points: int = option(0, lo=0, hi=10_000_000, help="target number of dots (0: let the dot size decide)")
+    points: int = option(0, lo=0, hi=10_000_000, help="target number of dots (0: let the dot size decide); with colour inks "
+                                                          "the total over the inks, split by their ink "
+                                                          "(stills only: a colour video refuses it)")
     lower: float = option(0.7, lo=0.0, help="remove threshold T_l (times the dot's ink) at the first iteration")
     upper: float = option(1.3, gt=0.0, help="split threshold T_u (times the dot's ink) at the first iteration")
     lower_end: float = option(0.45, lo=0.0, help="T_l after the hysteresis ramp")
@@ -337,9 +339,50 @@ def check_value(group: type[ParamGroup], name: str, value):
     return v
 
 
+#: the presets shipped in the package (lbganim/configs is the top-level configs/ folder)
+PRESETS = Path(__file__).resolve().parent / "configs"
+#: a config file larger than this is not one (a TOML preset is a few hundred bytes)
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def presets() -> list[str]:
+    """The names of the shipped presets (``--config NAME``)."""
+    return sorted(p.stem for p in PRESETS.glob("*.toml")) if PRESETS.is_dir() else []
+
+
+def config_path(name) -> Path:
+    """The file of ``--config NAME``: the path itself where it exists; else a shipped preset
+    named ``NAME`` (``fine``, ``fine.toml`` or ``configs/fine.toml`` from outside the
+    checkout); else a one-line error that lists the presets. Devices, pipes and files too
+    large to be a config are refused before they are read."""
+    import stat
+
+    path = Path(name)
+    if not path.exists():
+        parent = path.parent.as_posix()
+        stem = path.name[:-5] if path.name.endswith(".toml") else path.name
+        if parent in (".", "configs") and (PRESETS / f"{stem}.toml").is_file():
+            return PRESETS / f"{stem}.toml"
+        raise LbganimError(f"config file not found: {path} (shipped presets, given by name: "
+                           f"{', '.join(presets()) or 'none'})")
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise LbganimError(f"cannot read config file {path}: {e.strerror or e}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise LbganimError(f"config file {path} is a directory")
+    if not stat.S_ISREG(st.st_mode):
+        raise LbganimError(f"config file {path} is not a regular file (a device, pipe or socket)")
+    if st.st_size > MAX_CONFIG_BYTES:
+        raise LbganimError(f"config file {path} is {st.st_size:,} bytes, too large for a config "
+                           f"(at most {MAX_CONFIG_BYTES:,})")
+    return path
+
+
 def read_toml(path) -> dict[str, dict[str, Any]]:
-    """Read a config file into {section: {key: value}}, rejecting unknown sections/keys."""
-    path = Path(path)
+    """Read a config file (or a shipped preset by name, see :func:`config_path`) into
+    {section: {key: value}}, rejecting unknown sections/keys."""
+    path = config_path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:

@@ -19,6 +19,19 @@ class ArgumentParser(argparse.ArgumentParser):
         print(f"{self.prog}: error: {message} (see '{self.prog} --help')", file=sys.stderr)
         raise SystemExit(2)
 
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, but an unknown option after a subcommand is that subcommand's
+        error (``lbganim image --bogus``: see 'lbganim image --help')."""
+        ns, extra = self.parse_known_args(args, namespace)
+        if extra:
+            sub = None
+            for action in self._actions:
+                if isinstance(action, argparse._SubParsersAction):
+                    sub = action.choices.get(getattr(ns, action.dest, None))
+            (sub if isinstance(sub, argparse.ArgumentParser) else self).error(
+                f"unrecognized arguments: {' '.join(extra)}")
+        return ns
+
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows a flag's default only when it has one (parameter flags say theirs in the help,
@@ -61,7 +74,8 @@ def add_group(parser: argparse.ArgumentParser, group: type[P.ParamGroup], *, ski
 
 def add_config(parser):
     parser.add_argument("--config", metavar="FILE.toml",
-                        help="read parameters from a TOML preset (see configs/); flags override it")
+                        help="read parameters from a TOML file, or a shipped preset by name "
+                             f"({', '.join(P.presets())}); flags override it")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
 
 

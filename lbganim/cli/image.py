@@ -69,7 +69,12 @@ def run(args) -> int:
         C.warn(f"{args.input} is blank (all white): only the minimal darkness "
                f"{dp.epsilon} is stippled")
     rho = D.darkness(grey, dp)
-    check_dots(sp, rho.shape[1], rho.shape[0], float(rho.sum(dtype=np.float64)), what=str(args.input))
+    mass = float(rho.sum(dtype=np.float64))
+    check_dots(sp, rho.shape[1], rho.shape[0], mass, what=str(args.input))
+    if pp.plotter and any(Path(o).suffix.lower() == ".svg" for o in args.output):
+        from ..plotter.svg import check_plot_before, fit
+
+        check_plot_before(mass, sp, fit(grey.shape[1], grey.shape[0], pp), pp.pen_width, rp.dot_scale)
     smap = D.load_map(sp.size_map, rho.shape) if sp.size_model == "map" else None
     warmup()
     st = Stippler(rho, sp, size_map=smap)
@@ -162,9 +167,10 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
     msg = gamut_warning(rgb, cp)
     if msg:
         C.warn(msg)
+    smap = D.load_map(sp.size_map, rgb.shape[:2]) if sp.size_model == "map" else None
     warmup()
     bar = _progress(args, sp)
-    res = stipple_colour(rgb, cp, sp, dp, callback=bar.update if bar else None)
+    res = stipple_colour(rgb, cp, sp, dp, size_map=smap, callback=bar.update if bar else None)
     if bar:
         bar.close()
     for out in args.output:

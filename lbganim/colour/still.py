@@ -46,12 +46,31 @@ def ink_params(sparams, k: int):
     return sparams.replace(seed=(sparams.seed + 7919 * k) % 2**63)
 
 
+def ink_points(total: int, masses) -> list[int]:
+    """``total`` dots split over the inks in proportion to their ink (``masses``, each
+    ink's summed darkness), by largest remainders, at least one an ink: the counts add
+    up to ``total``. Refuses fewer dots than inks."""
+    m = np.maximum(np.asarray(masses, np.float64), 0.0)
+    k = len(m)
+    if total < k:
+        raise LbganimError(f"--points {total} is fewer than the {k} inks (at least one dot an ink)")
+    share = m / m.sum() if m.sum() > 0 else np.full(k, 1.0 / k)
+    # one dot an ink first, the rest by share
+    want = 1.0 + (total - k) * share
+    n = np.floor(want).astype(np.int64)
+    rest = total - int(n.sum())
+    n[np.argsort(-(want - n), kind="stable")[:rest]] += 1
+    return n.tolist()
+
+
 def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
-                   callback=None) -> ColourResult:
+                   size_map=None, callback=None) -> ColourResult:
     """Stipple an RGB image: separate into ink coverages, one LBG stipple per ink.
 
     Each layer is a :class:`~lbganim.stipple.Stippler` run over its coverage (floored at
-    the density epsilon, raised to the density gamma) with its own seed.
+    the density epsilon, raised to the density gamma) with its own seed. A dot count
+    (``sparams.points``) is the total over the inks, split by :func:`ink_points`;
+    ``size_map`` float32 (H, W) is the 'map' size model's map, shared by every ink.
     """
     from ..params import DensityParams, StippleParams
     from ..stipple import Stippler
@@ -63,9 +82,15 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
     rgb = to_rgb(image)
     cov = coverages(rgb, cparams)
     names, colours = zip(*cparams.inks())
+    rho = [ink_darkness(a, cparams, dparams) for a in cov]
+    counts = ink_points(sparams.points, [r.sum(dtype=np.float64) for r in rho]) \
+        if sparams.points else [0] * len(rho)
+    if sparams.size_model == "map" and size_map is None:
+        raise LbganimError("size model 'map' needs a size map (stipple.size_map)")
     layers = []
-    for k, a in enumerate(cov):
-        st = Stippler(ink_darkness(a, cparams, dparams), ink_params(sparams, k))
+    for k, (r, n) in enumerate(zip(rho, counts)):
+        st = Stippler(r, ink_params(sparams, k).replace(points=n),
+                      size_map=size_map if sparams.size_model == "map" else None)
         st.run(callback=callback)
         layers.append(st)
     if cparams.multiclass:

@@ -67,6 +67,10 @@ class ColourAnimator:
 
         if density.invert:
             raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
+        if stipple.points:
+            # a fixed total would move dots between inks from frame to frame
+            raise LbganimError(f"--points {stipple.points} does not apply to a colour video (each ink's "
+                               "count follows its ink in each frame): set the dot size with --size")
         self.cp, self.dp, self.flow = cparams, density, flow
         self.names, self.colours = (list(x) for x in zip(*cparams.inks()))
         self.inks = parse_palette(",".join(self.colours))

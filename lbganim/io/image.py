@@ -87,8 +87,11 @@ def read_header(path) -> Header | None:
 
 
 def check_file(path) -> Path:
-    """An existing, non-empty regular file, or a one-line error naming the problem."""
-    p = Path(path)
+    """An existing, non-empty regular file (a shipped sample by name, see
+    :mod:`lbganim.io.samples`), or a one-line error naming the problem."""
+    from .samples import resolve
+
+    p = Path(resolve(path))
     if not p.exists():
         raise LbganimError(f"input not found: {p}")
     if p.is_dir():

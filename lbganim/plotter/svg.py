@@ -160,6 +160,50 @@ def pen_order(xy_mm, how: str = "tour") -> np.ndarray:
     return tour.order(xy_mm)
 
 
+def stroke_vertices(diameter_mm, pen: float) -> np.ndarray:
+    """int64: how many polyline vertices :func:`dot_stroke` gives each dot (vectorised)."""
+    rc = 0.5 * (np.asarray(diameter_mm, np.float64) - pen)
+    big = rc > 1e-9
+    rcb = np.where(big, rc, 1.0)
+    turns = np.maximum(np.ceil(rcb / (PITCH * pen)), 1.0)
+    seg = np.maximum(12.0, np.ceil(2 * math.pi / np.sqrt(8 * 0.05 / np.maximum(rcb, 0.05))))
+    return np.where(big, turns * seg + 1 + seg + 1, 2.0).astype(np.int64)
+
+
+def check_strokes(diameters_mm, pen: float) -> None:
+    """Refuse, before any stroke is made, a plot whose polylines would pass
+    :data:`lbganim.limits.MAX_PLOT_VERTICES` (a pen far thinner than the dots)."""
+    from ..limits import MAX_PLOT_VERTICES
+
+    n = sum(float(stroke_vertices(d, pen).sum()) for d in diameters_mm)
+    if n > MAX_PLOT_VERTICES:
+        widest = max((float(np.max(d)) for d in diameters_mm if len(d)), default=0.0)
+        raise LbganimError(f"pen width {pen:g} mm would fill the dots (up to {widest:.3g} mm wide) with "
+                           f"{n:,.0f} stroke points, more than {MAX_PLOT_VERTICES:,} (an SVG of about "
+                           f"{n * 12 / 2**30:.1f} GiB): use a wider pen (--pen-width) or fewer dots")
+
+
+def check_plot_before(mass: float, sp, layout: Layout, pen: float, dot_scale: float = 1.0) -> None:
+    """The refusal of :func:`check_strokes` before any stippling, from the density's total
+    ink ``mass`` (pixel² units) and the stipple parameters ``sp``: as if every dot were of
+    the largest size they allow, which gives the fewest stroke points for the ink (a
+    spiral's points grow slower than its disk's area), so only a plot sure to pass the
+    limit is refused."""
+    from ..limits import MAX_PLOT_VERTICES
+
+    if sp.points:
+        d = math.sqrt(4.0 * mass / (math.pi * sp.points)) if mass > 0 else 0.0
+        n_dots = sp.points
+    else:
+        d = sp.size if sp.size_model == "constant" else sp.size_max
+        n_dots = mass / (math.pi / 4.0 * d * d)
+    n = n_dots * float(stroke_vertices([d * layout.scale * dot_scale], pen)[0])
+    if n > MAX_PLOT_VERTICES:
+        raise LbganimError(f"pen width {pen:g} mm would fill about {n_dots:,.0f} dots of up to "
+                           f"{d * layout.scale * dot_scale:.3g} mm with at least {n:,.0f} stroke points, "
+                           f"more than {MAX_PLOT_VERTICES:,}: use a wider pen (--pen-width) or fewer dots")
+
+
 def _fmt(v: float) -> str:
     s = f"{v:.2f}".rstrip("0").rstrip(".")
     return "0" if s == "-0" else s
@@ -168,10 +212,12 @@ def _fmt(v: float) -> str:
 def plot(layers: list[PenLayer], width, height, params: PlotterParams = PlotterParams(), *,
          dot_scale=1.0, title="lbganim stipple", progress=None) -> Plot:
     """Lay out the pens' dots on the page, order each pen's strokes, write the SVG."""
+    from ..render import xml_text
     from . import tour
 
     lay = fit(width, height, params)
     pen = params.pen_width
+    check_strokes([np.asarray(layer.diameter, np.float64) * lay.scale * dot_scale for layer in layers], pen)
     groups, orders = [], []
     down = up = 0.0
     strokes = 0
@@ -198,6 +244,6 @@ def plot(layers: list[PenLayer], width, height, params: PlotterParams = PlotterP
            f'<svg xmlns="http://www.w3.org/2000/svg" '
            f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" version="1.1" '
            f'width="{_fmt(pw)}mm" height="{_fmt(ph)}mm" viewBox="0 0 {_fmt(pw)} {_fmt(ph)}">\n'
-           f"<title>{title}</title>\n" + "".join(groups) + "</svg>\n")
+           f"<title>{xml_text(title)}</title>\n" + "".join(groups) + "</svg>\n")
     t = (down + up) / params.plot_speed + strokes * params.pen_lift
     return Plot(svg, lay, strokes, down, up, t, orders)

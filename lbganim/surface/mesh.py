@@ -113,19 +113,14 @@ def build(V, F, *, check=True) -> Mesh:
 
 
 def _fix_winding(V, F):
-    import trimesh
+    from .orient import orient
 
-    m = trimesh.Trimesh(V, F, process=False)
-    trimesh.repair.fix_winding(m)
-    if not m.is_winding_consistent:
-        raise LbganimError("the mesh cannot be oriented consistently (a Moebius strip or "
-                           "non-manifold vertices)")
-    return np.asarray(m.faces, np.int64)
+    return orient(F)
 
 
 def clean(V, F, values=None):
-    """Repair what can be repaired: non-finite vertices, repeated corners, duplicate vertices,
-    zero-area and duplicate faces, unreferenced vertices. ``values`` (per input vertex)
+    """Repair what can be repaired: repeated corners, duplicate vertices, zero-area and
+    duplicate faces, unreferenced vertices; NaN or infinite vertices are refused. ``values`` (per input vertex)
     follow the vertices. Returns V, F, values, and a dict of what was repaired."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
@@ -134,7 +129,14 @@ def clean(V, F, values=None):
         raise LbganimError("the mesh has no triangles")
     if np.any(F < 0) or np.any(F >= len(V)):
         raise LbganimError("the mesh has faces that refer to missing vertices")
-    ok = np.all(np.isfinite(V[F]).reshape(len(F), -1), axis=1)
+    used = np.zeros(len(V), bool)
+    used[F.ravel()] = True
+    bad = np.flatnonzero(used & ~np.isfinite(V).all(axis=1))
+    if len(bad):
+        # not a degenerate triangle: a number that is not one (a broken export)
+        raise LbganimError(f"{len(bad)} of the mesh's vertices have NaN or infinite coordinates "
+                           f"(the first: vertex {bad[0]} at ({', '.join(f'{x:g}' for x in V[bad[0]])}))")
+    ok = np.ones(len(F), bool)
     uv, inv = _unique_rows(V)
     if len(uv) < len(V):
         fixed["merged duplicate vertices"] = len(V) - len(uv)
@@ -182,8 +184,11 @@ def _unique_rows(X):
 
 def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
     """Read and check a mesh file; returns the mesh, what was repaired, and ``values``
-    (per vertex of the file, or None) in the mesh's vertex order."""
-    path = Path(path)
+    (per vertex of the file, or None) in the mesh's vertex order. A shipped sample is
+    found by name (:mod:`lbganim.io.samples`)."""
+    from ..io.samples import resolve
+
+    path = Path(resolve(path))
     if not path.exists():
         raise LbganimError(f"mesh file not found: {path}")
     if path.is_dir():
@@ -191,14 +196,27 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
     if path.suffix.lower() not in FORMATS:
         raise LbganimError(f"cannot read {path}: unknown mesh type {path.suffix or '(none)'} "
                            f"(supported: {', '.join(FORMATS)})")
+    ext = path.suffix.lower()
     try:
-        VF = read_ply_triangles(path) if path.suffix.lower() == ".ply" else None
+        if ext in (".off", ".stl"):
+            from . import formats
+
+            data = path.read_bytes()
+            VF = formats.read_off(data) if ext == ".off" else formats.read_stl(data)
+        else:
+            VF = read_ply_triangles(path) if ext == ".ply" else None
         if VF is None:
             import trimesh
 
             m = trimesh.load(str(path), force="mesh", process=False)
             VF = np.asarray(m.vertices), np.asarray(m.faces)
         V, F = VF
+    except LbganimError as e:
+        raise LbganimError(f"cannot read mesh {path}: {e}") from None
+    except ModuleNotFoundError:
+        # trimesh guesses the text encoding of a file that is not UTF-8 with an optional module
+        raise LbganimError(f"cannot read mesh {path}: it is not a {ext[1:].upper()} file "
+                           "(not UTF-8 text, nor a binary layout lbganim reads)") from None
     except Exception as e:  # trimesh raises many kinds on bad files
         raise LbganimError(f"cannot read mesh {path}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
     if len(F) == 0:

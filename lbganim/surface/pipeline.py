@@ -89,9 +89,11 @@ def make_density(mesh: M.Mesh, params: SurfaceParams, values=None) -> np.ndarray
 
 
 def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, values=None,
-           callback=None) -> SurfaceOutput:
+           callback=None, check_closed=True) -> SurfaceOutput:
     """LBG sampling of ``mesh`` and its restricted Delaunay remesh (``rho``: a ready
-    density; ``values``: a density file's values, see :func:`make_density`)."""
+    density; ``values``: a density file's values, see :func:`make_density`). With
+    ``check_closed``, the remesh of a closed input that is not closed is refused
+    (:func:`lbganim.surface.topology.check_closed`)."""
     rho = make_density(mesh, params, values) if rho is None else rho
     st = SurfaceSampler(mesh, rho, params)
     res = st.run(callback=callback)
@@ -106,6 +108,10 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, v
         V[moved], res.face[moved] = st.project(V[moved], res.face[moved])
         res.xyz[moved] = V[moved]
     rep = mesh_report(F, len(res))
+    if check_closed:
+        from .topology import check_closed as closed
+
+        closed(mesh, rep, len(res))
     return SurfaceOutput(res.xyz, F, res, mesh, rho, rep)
 
 
@@ -113,7 +119,11 @@ def remesh(mesh: M.Mesh, params: SurfaceParams = SurfaceParams(), *, rho=None, v
 def warmup():
     """Compile (or load from numba's cache) the kernels on a tiny mesh, before a progress
     bar starts."""
-    remesh(M.icosphere(1), SurfaceParams(points=12, density="uniform", relax_iterations=1))
+    from ..warmup import announce_compile
+
+    announce_compile(("lbganim.surface.kernels",))
+    remesh(M.icosphere(1), SurfaceParams(points=12, density="uniform", relax_iterations=1),
+           check_closed=False)
 
 
 def save_points(path, res: SurfaceResult):
