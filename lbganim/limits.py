@@ -138,3 +138,30 @@ def check_dots(sp, width: int, height: int, mass: float | None = None, what: str
 #: Stroke points of a plotter SVG (about 12 bytes each): beyond this the pen width is far
 #: below the dots' (a spiral of thousands of turns a dot) and the file runs to gigabytes.
 MAX_PLOT_VERTICES = 50_000_000
+
+#: Pens of a palette: each is its own stippler and coverage map, and the separation's
+#: Gauss-Newton solve grows with their square; no plotter holds more.
+MAX_INKS = 32
+
+#: Local worker processes a core: beyond this they only wait for the CPU, each holding its
+#: own imports (numpy, numba, OpenCV, Dask: about 250 MB) and a shot's frames.
+WORKERS_PER_CORE = 4
+WORKER_BYTES = 300 * 2**20
+
+
+def cores() -> int:
+    """The CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def check_workers(n: int) -> None:
+    """Refuse, before any process starts, ``--workers n`` far beyond the cores or the memory."""
+    c = cores()
+    most = WORKERS_PER_CORE * c
+    if n > most:
+        raise LbganimError(f"--workers {n} is far beyond the {c} CPU cores here (at most {most}, "
+                           f"{WORKERS_PER_CORE} a core): more workers only wait for the CPU")
+    check_memory(n * WORKER_BYTES, f"--workers {n} (a process each)")

@@ -84,8 +84,12 @@ def main(argv=None) -> int:
     except SystemExit:
         _restore(old)
         raise
+    import warnings
+
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning(args.command)
+            return int(args.run(args) or 0)
     except Stopped as e:
         name = signal.Signals(e.signum).name
         print(f"lbganim {args.command}: stopped by {name}; no partial output was left", file=sys.stderr)
@@ -106,6 +110,15 @@ def main(argv=None) -> int:
         return 128 + signal.SIGINT
     finally:
         _restore(old)
+
+
+def _one_line_warning(command):
+    """A warning shown while a command runs (numpy's overflow on an odd input, a library's
+    deprecation) as one line, not the two or more of Python's format with its source line."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"lbganim {command}: warning: {category.__name__}: {str(message).splitlines()[0]}",
+              file=file or sys.stderr)
+    return show
 
 
 def command() -> int:

@@ -95,6 +95,10 @@ def run(args, video) -> int:
         raise LbganimError("give --workers N or --scheduler ADDRESS, not both")
     if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
         raise LbganimError(f"--workers must be in 1..{MAX_WORKERS} (got {args.workers})")
+    if args.workers is not None:
+        from ..limits import check_workers
+
+        check_workers(args.workers)  # the cores and the memory of that many processes
     if not 1 <= args.worker_threads <= 256:
         raise LbganimError(f"--worker-threads must be in 1..256 (got {args.worker_threads})")
     if not 0 < args.connect_timeout <= 3600:

@@ -158,7 +158,7 @@ def _run_colour(args, sp, dp, rp, cp, pp, *, work_per_pixel: float = 0.0) -> int
     from ..io.sinks import write_png
     from ..warmup import warmup
 
-    img = D.read_image(args.input, work_per_pixel=3 * work_per_pixel)  # three or four inks
+    img = D.read_image(args.input, work_per_pixel=len(cp.inks()) * work_per_pixel)  # one per ink
     rgb = to_rgb(img)
     if pp.plotter:
         from ..plotter.svg import fit

@@ -94,6 +94,11 @@ def parse_palette(text: str) -> np.ndarray:
         raise LbganimError("the palette is empty: give one or more hex colours, e.g. '#00ffff,#000000'")
     if any(not c for c in items):
         raise LbganimError(f"the palette {text!r} has an empty entry")
+    from ..limits import MAX_INKS
+
+    if len(items) > MAX_INKS:
+        raise LbganimError(f"the palette has {len(items):,} colours, more than {MAX_INKS} pens (each "
+                           "pen is its own stippling and the separation grows with their square)")
     cols = [_hex(c) for c in items]
     if len(set(cols)) != len(cols):
         raise LbganimError(f"the palette {text!r} names a colour twice")

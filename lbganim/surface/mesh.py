@@ -16,6 +16,9 @@ import numpy as np
 from ..errors import LbganimError
 
 FORMATS = (".off", ".ply", ".obj", ".stl")
+#: the largest coordinate magnitude a mesh may have (its square, and products of
+#: squares in the quality measures, stay far from float64 overflow)
+MAX_COORDINATE = 1e60
 
 
 @dataclass
@@ -136,6 +139,11 @@ def clean(V, F, values=None):
         # not a degenerate triangle: a number that is not one (a broken export)
         raise LbganimError(f"{len(bad)} of the mesh's vertices have NaN or infinite coordinates "
                            f"(the first: vertex {bad[0]} at ({', '.join(f'{x:g}' for x in V[bad[0]])}))")
+    big = float(np.abs(V[used]).max()) if used.any() else 0.0
+    if big > MAX_COORDINATE:
+        # areas and normals square the coordinates: beyond this they overflow
+        raise LbganimError(f"the mesh's coordinates reach {big:.3g}, too large to compute with "
+                           f"(at most {MAX_COORDINATE:g}): rescale the mesh")
     ok = np.ones(len(F), bool)
     uv, inv = _unique_rows(V)
     if len(uv) < len(V):
