@@ -17,7 +17,9 @@ import pytest
 from conftest import write_mp4, write_png
 from lbganim.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
+import lbganim  # noqa: E402
+
+ROOT = Path(lbganim.__file__).resolve().parent.parent  # the checkout under test
 FAST = ["--size", "3", "-q"]
 
 
