@@ -151,7 +151,7 @@ def test_moebius_strip_is_refused_in_one_line(tmp_path, capsys):
     ("cut.stl", b"\x00" * 80 + struct.pack("<I", 12) + b"\x00" * 100, ["12 triangles", "684", "184"]),
     ("cut_ascii.stl", b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n",
      ["endsolid"]),
-    ("garbage.obj", b"\xff\xfe\x00\x01\x80\x81garbage", ["not a OBJ file"]),
+    ("garbage.obj", b"\xff\xfe\x00\x01\x80\x81garbage", ["not a readable OBJ file"]),
 ])
 def test_garbage_and_truncated_files_say_what_is_wrong(tmp_path, capsys, name, data, words):
     p = tmp_path / name
@@ -354,6 +354,12 @@ def test_plot_refuses_too_many_stroke_points():
     with pytest.raises(LbganimError, match="stroke points"):
         plot([layer], 30, 30, PlotterParams(plotter=True, pen_width=1e-5))
     assert plot([layer], 30, 30, PlotterParams(plotter=True)).strokes == 2
+
+
+def test_colour_dot_count_is_checked_before_any_work(tmp_path, capsys, rgb_png):
+    rc, err = run(capsys, "image", rgb_png, "-o", tmp_path / "o.png", "--colors", "cmyk", "--size", "0.01", "-q")
+    assert rc == 2
+    one_line(err, "--size 0.01", "ink", "dots")
 
 
 def test_huge_palette_is_refused(tmp_path, capsys, rgb_png):

@@ -87,6 +87,11 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
         if sparams.points else [0] * len(rho)
     if sparams.size_model == "map" and size_map is None:
         raise LbganimError("size model 'map' needs a size map (stipple.size_map)")
+    from ..limits import check_dots
+
+    h, w = rho[0].shape
+    for r, n, name in zip(rho, counts, names):  # every ink before any is stippled
+        check_dots(sparams.replace(points=n), w, h, float(r.sum(dtype=np.float64)), what=f"the {name} ink")
     layers = []
     for k, (r, n) in enumerate(zip(rho, counts)):
         st = Stippler(r, ink_params(sparams, k).replace(points=n),

@@ -12,6 +12,11 @@ import numpy as np
 
 from ..errors import LbganimError
 
+#: memory of reading a file, per byte of it (an ASCII OFF's lines and their numbers as
+#: Python objects: a peak of 25 times a 0.7 MB icosphere file, by tracemalloc; a binary
+#: STL needs far less)
+BYTES_PER_FILE_BYTE = 40
+
 
 def _plural(n: int, word: str) -> str:
     return f"{n:,} {word}" + ("" if n == 1 else "s")

@@ -123,8 +123,8 @@ def _fix_winding(V, F):
 
 def clean(V, F, values=None):
     """Repair what can be repaired: repeated corners, duplicate vertices, zero-area and
-    duplicate faces, unreferenced vertices; NaN or infinite vertices are refused. ``values`` (per input vertex)
-    follow the vertices. Returns V, F, values, and a dict of what was repaired."""
+    duplicate faces, unreferenced vertices; NaN or infinite vertices are refused.
+    ``values`` (per input vertex) follow the vertices. Returns V, F, values, and a dict of what was repaired."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     fixed = {}
@@ -207,8 +207,11 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
     ext = path.suffix.lower()
     try:
         if ext in (".off", ".stl"):
+            from ..limits import check_memory
             from . import formats
 
+            # the text's lines and their numbers as Python objects
+            check_memory(formats.BYTES_PER_FILE_BYTE * path.stat().st_size, f"reading {path}")
             data = path.read_bytes()
             VF = formats.read_off(data) if ext == ".off" else formats.read_stl(data)
         else:
@@ -223,7 +226,7 @@ def read_mesh(path, values=None) -> tuple[Mesh, dict, np.ndarray | None]:
         raise LbganimError(f"cannot read mesh {path}: {e}") from None
     except ModuleNotFoundError:
         # trimesh guesses the text encoding of a file that is not UTF-8 with an optional module
-        raise LbganimError(f"cannot read mesh {path}: it is not a {ext[1:].upper()} file "
+        raise LbganimError(f"cannot read mesh {path}: it is not a readable {ext[1:].upper()} file "
                            "(not UTF-8 text, nor a binary layout lbganim reads)") from None
     except Exception as e:  # trimesh raises many kinds on bad files
         raise LbganimError(f"cannot read mesh {path}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
