@@ -65,16 +65,14 @@ def warmup():
     density_tables(rho, st.params, parallel=False)  # an animation's, made on its prefetch thread
 
 
-def compile_all(folder) -> list[str]:
+def compile_all(folder, command) -> list[str]:
     """Run every kind of work once on tiny inputs in ``folder`` (a still in black and in
     colour with its plotter SVG, a video, a Mandelbrot zoom, a surface remesh where the
-    'surface' extra is installed), so that each kernel they use is compiled and cached.
-    Returns the kinds that ran."""
+    'surface' extra is installed) through ``command`` (the CLI's ``main(argv)``), so that
+    each kernel they use is compiled and cached. Returns the kinds that ran."""
     import os
 
     import imageio.v3 as iio
-
-    from .cli import main
 
     f = os.fspath(folder)
     yy, xx = np.mgrid[0:32, 0:40]
@@ -94,22 +92,25 @@ def compile_all(folder) -> list[str]:
     }
     done = []
     for kind, argv in runs.items():
-        if main(argv + ["-q"]) == 0:
+        if command(argv + ["-q"]) == 0:
             done.append(kind)
     return done
 
 
-def _main() -> int:
+def main() -> int:
+    """``python -m lbganim.warmup`` (``make setup``): :func:`compile_all` in a temporary folder."""
     import tempfile
     import time
 
+    from .cli import main as command
+
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="lbganim-warmup-") as d:
-        done = compile_all(d)
+        done = compile_all(d, command)
     print(f"lbganim: kernels compiled and cached for {', '.join(done)} in "
           f"{time.perf_counter() - t0:.0f} s")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(_main())
+    raise SystemExit(main())
