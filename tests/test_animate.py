@@ -18,7 +18,6 @@ births (and about as many deaths) for a zoom by s per frame.
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 import pytest
@@ -29,96 +28,14 @@ from lbganim.errors import LbganimError
 from lbganim.flow import FlowProvider, inside, make_flow
 from lbganim.flow.analytic import ZoomFlow
 from lbganim.metrics import coherence as M
-from lbganim.params import DensityParams, StippleParams
+from lbganim.params import StippleParams
 from lbganim.stipple import Stippler
 
-W, H = 160, 120
-CENTER = np.array([W / 2.0, H / 2.0])
-DOT = 3.0  # about 1.3k dots on these textures
-SP = StippleParams(size=DOT)
-DP = DensityParams()
+from helpers import (CLIP_CENTER, CLIP_H, CLIP_SP, CLIP_W, DP, make_clip, pixel_centres, rotate,
+                     translate, zoom)
 
-
-# --------------------------------------------------------------------------------------------------
-# synthetic clips with known motion
-# --------------------------------------------------------------------------------------------------
-
-def texture(seed=1, k=32):
-    """Continuous grey texture g(x, y) in [0, 1]: mean 0.5, std about 0.22, wavelengths 12-48 px."""
-    rng = np.random.default_rng(seed)
-    lam = rng.uniform(12.0, 48.0, k)
-    th = rng.uniform(0.0, 2 * np.pi, k)
-    ph = rng.uniform(0.0, 2 * np.pi, k)
-    amp = rng.uniform(0.5, 1.0, k)
-    kx, ky = 2 * np.pi / lam * np.cos(th), 2 * np.pi / lam * np.sin(th)
-    gain = 0.22 / math.sqrt(float((amp ** 2).sum()) / 2.0)
-
-    def g(x, y):
-        v = np.zeros_like(x)
-        for i in range(k):
-            v += amp[i] * np.sin(kx[i] * x + ky[i] * y + ph[i])
-        return np.clip(0.5 + gain * v, 0.0, 1.0)
-
-    return g
-
-
-class Motion:
-    """A rigid/affine motion per frame: ``fwd`` maps content at p in frame t to frame t+1."""
-
-    def __init__(self, name, A=np.eye(2), b=(0.0, 0.0), c=CENTER):
-        self.name = name
-        self.A = np.asarray(A, np.float64)  # p' = c + A (p - c) + b
-        self.b = np.asarray(b, np.float64)
-        self.c = np.asarray(c, np.float64)
-
-    def fwd(self, p):
-        return self.c + (np.asarray(p, np.float64) - self.c) @ self.A.T + self.b
-
-    def inv_t(self, p, t):
-        """Where the content shown at p in frame t was in frame 0 (t steps back)."""
-        Ainv = np.linalg.inv(self.A)
-        q = np.asarray(p, np.float64)
-        for _ in range(t):
-            q = self.c + (q - self.b - self.c) @ Ainv.T
-        return q
-
-    def dense(self):
-        """Exact forward flow on the pixel-centre grid (OpenCV layout), float32 (H, W, 2)."""
-        p = pixel_centres()
-        return (self.fwd(p) - p).astype(np.float32).reshape(H, W, 2)
-
-
-def translate(dx, dy):
-    return Motion(f"translate({dx},{dy})", b=(dx, dy))
-
-
-def zoom(s):
-    return Motion(f"zoom({s})", A=s * np.eye(2))
-
-
-def rotate(deg):
-    a = math.radians(deg)
-    return Motion(f"rotate({deg})", A=[[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
-
-
-def pixel_centres(ss=1):
-    """(H*W*ss*ss, 2) sample points, ``ss`` x ``ss`` per pixel, row-major."""
-    offs = (np.arange(ss) + 0.5) / ss
-    xs = (np.arange(W)[:, None] + offs[None, :]).ravel()
-    ys = (np.arange(H)[:, None] + offs[None, :]).ravel()
-    gx, gy = np.meshgrid(xs, ys)
-    return np.stack([gx.ravel(), gy.ravel()], axis=1)
-
-
-def make_clip(motion, n, seed=1, cut_at=None, cut_seed=2):
-    """n grey uint8 frames (H, W); from ``cut_at`` on the texture is an unrelated one."""
-    p = pixel_centres()
-    frames = []
-    for t in range(n):
-        g = texture(cut_seed if cut_at is not None and t >= cut_at else seed)
-        q = motion.inv_t(p, t)
-        frames.append((g(q[:, 0], q[:, 1]).reshape(H, W) * 255.0 + 0.5).astype(np.uint8))
-    return frames
+W, H, CENTER = CLIP_W, CLIP_H, CLIP_CENTER
+SP = CLIP_SP  # about 1.3k dots on these textures
 
 
 def implied(motion, rho_t, rho_n, ss=4):

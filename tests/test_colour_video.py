@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from conftest import texture, write_mp4
+from helpers import texture, write_mp4
 from lbganim import colour as C
 from lbganim.cli import main
 from lbganim.io.points import load_points

@@ -24,12 +24,11 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from conftest import texture
 from lbganim.cli import main
 from lbganim.io.points import load_points
 from lbganim.render import raster
 
-from test_video_cli import read_video
+from helpers import read_video, texture
 
 W, H, FPS = 64, 48, 12
 SHOTS_A = (5, 4, 6, 5)  # three hard cuts

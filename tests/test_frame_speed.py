@@ -7,7 +7,7 @@ import pytest
 from lbganim.video.animate import AnimateParams
 from lbganim.kernels import frame as F
 
-from test_video_tone import half_moving_clip, ratio_to_still, rho_of, run
+from helpers import half_moving_clip, ratio_to_still, rho_of, run
 
 
 def unsettled_numpy(xy0, ids0, xy1, ids1, threshold):

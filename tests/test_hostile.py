@@ -16,7 +16,7 @@ import zlib
 import numpy as np
 import pytest
 
-from conftest import write_mp4, write_png
+from helpers import write_mp4, write_png
 from lbganim.cli import main
 from lbganim.io.points import load_points, save_points
 

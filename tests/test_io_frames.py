@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import write_mp4 as _write_mp4
-from conftest import write_png
+from helpers import write_mp4 as _write_mp4
+from helpers import write_png
 from lbganim.errors import LbganimError
 from lbganim.io.frames import open_source, to_rgb_u8
 from lbganim.io.sinks import BackgroundSink, FrameSink, GifSink, PngSequenceSink, VideoSink, open_sink

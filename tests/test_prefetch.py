@@ -13,7 +13,7 @@ from lbganim.flow import make_flow
 from lbganim.io.points import load_points
 from lbganim.video.pipeline import POINTS_NAME, render_animation
 
-from test_animate import DP, SP, H, W, make_clip, translate
+from helpers import CLIP_H as H, CLIP_SP as SP, CLIP_W as W, DP, make_clip, translate
 
 
 class InTurn(Animator):

@@ -18,7 +18,7 @@ from lbganim.video.shots import (SHOT_STRIDE, THUMB_WIDTH, CutDetector, cut_scor
                            thumbnail)
 
 from naive import cut_score_reference
-from test_animate import make_clip, rotate, translate, zoom
+from helpers import make_clip, rotate, translate, zoom
 
 SP, DP, AP = StippleParams(size=3.0), DensityParams(), AnimateParams()
 

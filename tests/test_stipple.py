@@ -16,7 +16,7 @@ from lbganim.params import StippleParams
 from lbganim.stipple import Stippler, ink
 from lbganim.stipple import stipple_image as stipple
 
-from conftest import smooth_noise
+from helpers import smooth_noise
 
 HOPPER = Path(__file__).resolve().parents[1] / "samples" / "hopper.jpg"
 

@@ -8,18 +8,15 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import xml.etree.ElementTree as ET
 
 import cv2
 import imageio.v3 as iio
-import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from conftest import texture
-from conftest import write_mp4 as _write_mp4
-from conftest import write_png
+from helpers import read_video, texture, write_png
+from helpers import write_mp4 as _write_mp4
 from lbganim.cli import main
 
 W, H, N, FPS = 96, 64, 6, 12
@@ -42,26 +39,6 @@ def moving_frames(n=N, w=W, h=H, shift=SHIFT):
 
 def write_mp4(path, frames, fps=FPS, faststart=False):
     _write_mp4(path, frames, fps=fps, faststart=faststart, crf=10)
-
-
-def read_video(path):
-    """(frames (n, H, W, 3), fps) of a video, read with imageio-ffmpeg (not lbganim's reader).
-
-    The header is parsed by imageio-ffmpeg's parser, the frame count checked against its own
-    counter. (imageio's FFMPEG plugin and imageio_ffmpeg.read_frames leave ffmpeg's pipes unclosed
-    when ffmpeg exits first, which filterwarnings=error turns into failures, so plain runs here.)
-    """
-    from imageio_ffmpeg._parsing import parse_ffmpeg_header
-
-    exe = imageio_ffmpeg.get_ffmpeg_exe()
-    probe = subprocess.run([exe, "-hide_banner", "-i", str(path)], capture_output=True, text=True)
-    meta = parse_ffmpeg_header(probe.stderr)
-    w, h = meta["size"]
-    raw = subprocess.run([exe, "-v", "error", "-i", str(path), "-f", "rawvideo", "-pix_fmt", "rgb24", "-"],
-                         capture_output=True, check=True).stdout
-    frames = np.frombuffer(raw, np.uint8).reshape(-1, h, w, 3)
-    assert len(frames) == imageio_ffmpeg.count_frames_and_secs(str(path))[0]
-    return frames, float(meta["fps"])
 
 
 def run_cli(capsys, *argv):

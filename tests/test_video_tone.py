@@ -13,71 +13,21 @@ import numba
 import numpy as np
 import pytest
 
-from lbganim import stipple_image
 from lbganim.video.active import ActiveGrid
 from lbganim.video.animate import AnimateParams, Animator
-from lbganim.density import darkness
-from lbganim.flow import FlowProvider, make_flow
+from lbganim.flow import make_flow
 from lbganim.kernels import lbg as KL
 from lbganim.kernels.active import tone_decide
 from lbganim.kernels.voronoi import MAX_NEIGHBOURS, cell_stats_cached
 from lbganim.metrics import coherence as M
-from lbganim.params import DensityParams, StippleParams
+from lbganim.params import StippleParams
 from lbganim.stipple import Stippler
 from lbganim.video.tone import regional_ratio
 
-from conftest import smooth_noise
+from helpers import (DP, TONE_H, TONE_SP, TONE_W, ExactFlow, half_moving_clip, points, ratio_to_still, rho_of, run,
+                     smooth, smooth_noise, u8)
 
-W, H = 96, 72
-SP = StippleParams(size=4.5)  # about 150 dots on a mid-grey picture
-DP = DensityParams()
-
-
-class ExactFlow(FlowProvider):
-    """Hands the animator a known dense flow per frame pair (frame_index -> flow)."""
-
-    name = "exact"
-
-    def __init__(self, flows):
-        self.flows = flows
-
-    def __call__(self, prev, next, frame_index=0):
-        return self.flows[frame_index]
-
-
-def rho_of(u8):
-    return darkness(u8.astype(np.float32) / 255.0, DP)
-
-
-def run(frames, flow, ap=None, sp=SP):
-    anim = Animator(sp, DP, ap or AnimateParams(), flow)
-    return [anim.frame(t, f) for t, f in enumerate(frames)]
-
-
-def points(res):
-    return dict(xy=res.xy, diameter=res.diameter, id=res.id, width=res.width, height=res.height)
-
-
-def ratio_to_still(res, rho, sp=SP, seeds=3):
-    """(tone error of a frame / that of a still of it, the first still's points).
-
-    With a few hundred dots one still's own tone error swings by 25-50 % with the seed,
-    so the reference is the mean over ``seeds`` stills of the frame.
-    """
-    stills = [points(stipple_image(None, sp.replace(seed=sp.seed + k), density=rho))
-              for k in range(seeds)]
-    sigma = max(2.0 * M.spacing(stills[0]["xy"]), 1.0)
-    ref = np.mean([M.tone_error(st, rho, sigma=sigma) for st in stills])
-    return M.tone_error(points(res), rho, sigma=sigma) / ref, stills[0]
-
-
-def smooth(seed, h=H, w=W, lo=0.2, hi=0.8, scale=6.0):
-    g = smooth_noise(np.random.default_rng(seed), h, w, scale)
-    return lo + (hi - lo) * g
-
-
-def u8(grey):
-    return (np.clip(grey, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+W, H, SP = TONE_W, TONE_H, TONE_SP  # about 150 dots on a mid-grey picture
 
 
 # --------------------------------------------------------------------------------------------------
@@ -140,24 +90,6 @@ def test_tone_decisions_only_outside_the_tolerance():
 # --------------------------------------------------------------------------------------------------
 # the active set
 # --------------------------------------------------------------------------------------------------
-
-def half_moving_clip(n=8, speed=1.5):
-    """Left half an exactly static picture, right half a picture panning right; the exact
-    flow (0 on the left, (speed, 0) on the right)."""
-    left = smooth(3, w=W)
-    big = smooth(4, w=W + int(speed * n) + 8)
-    frames, flows = [], []
-    for t in range(n):
-        g = left.copy()
-        x = np.arange(W // 2, W) + 0.5 - speed * t + 8  # the right half samples the panned picture
-        cols = np.stack([np.interp(x, np.arange(big.shape[1]) + 0.5, big[r]) for r in range(H)])
-        g[:, W // 2:] = cols
-        frames.append(u8(g))
-        f = np.zeros((H, W, 2), np.float32)
-        f[:, W // 2:, 0] = speed
-        flows.append(f)
-    return frames, ExactFlow(flows)
-
 
 def test_static_half_stays_exactly_and_work_follows_the_moving_half():
     frames, flow = half_moving_clip()

@@ -7,7 +7,7 @@ from lbganim.kernels import voronoi as V
 from lbganim.params import StippleParams
 from lbganim.stipple import Stippler
 
-from conftest import smooth_noise
+from helpers import smooth_noise
 from naive import cell_stats_bruteforce, density_moments
 
 

@@ -8,7 +8,7 @@ from lbganim.kernels import voronoi as V
 from lbganim.params import StippleParams
 from lbganim.stipple import NeighbourCache, Stippler
 
-from conftest import smooth_noise
+from helpers import smooth_noise
 from naive import voronoi_neighbours_bruteforce
 
 K = V.MAX_NEIGHBOURS

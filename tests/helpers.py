@@ -1,0 +1,261 @@
+"""Helpers shared by several test modules: synthetic pictures and clips, and writers and readers
+of test files that are independent of lbganim's own. Fixtures stay in conftest.py, the slow
+obvious references of the kernels in naive.py."""
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+
+from lbganim.density import darkness
+from lbganim.flow import FlowProvider
+from lbganim.params import DensityParams, StippleParams
+
+DP = DensityParams()
+
+
+# --------------------------------------------------------------------------------------------------
+# pictures
+# --------------------------------------------------------------------------------------------------
+
+def smooth_noise(rng, h, w, scale=8.0):
+    """A photograph-like test density: smoothed noise plus a gradient, in [0.02, 1]."""
+    import cv2
+
+    a = rng.random((h, w)).astype(np.float32)
+    a = cv2.GaussianBlur(a, (0, 0), scale)
+    a = (a - a.min()) / (np.ptp(a) + 1e-9)
+    g = np.linspace(0.0, 1.0, w, dtype=np.float32)[None, :]
+    return np.clip(0.6 * a + 0.4 * g, 0.02, 1.0).astype(np.float32)
+
+
+def texture(x, y, seed=1, k=24):
+    """A continuous grey texture in [0, 1] at (x, y): a sum of ``k`` seeded sine waves
+    (wavelengths 10-40 px), for synthetic clips whose motion is known."""
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(10.0, 40.0, k)
+    th, ph = rng.uniform(0.0, 2 * np.pi, (2, k))
+    v = np.zeros_like(x)
+    for i in range(k):
+        v += np.sin(2 * np.pi / lam[i] * (np.cos(th[i]) * x + np.sin(th[i]) * y) + ph[i])
+    return np.clip(0.5 + 0.22 * v / math.sqrt(k / 2), 0.0, 1.0)
+
+
+# --------------------------------------------------------------------------------------------------
+# files, written and read without lbganim
+# --------------------------------------------------------------------------------------------------
+
+def write_mp4(path, frames, fps=25.0, faststart=False, crf=12):
+    """A synthetic H.264 clip written with imageio-ffmpeg directly (independent of lbganim's sink)."""
+    import imageio_ffmpeg
+
+    h, w = frames[0].shape[:2]
+    out = ["-crf", str(crf), "-preset", "ultrafast"] + (["-movflags", "+faststart"] if faststart else [])
+    gen = imageio_ffmpeg.write_frames(str(path), (w, h), fps=fps, codec="libx264", quality=None,
+                                      macro_block_size=1, output_params=out, ffmpeg_log_level="error")
+    gen.send(None)
+    for f in frames:
+        gen.send(np.ascontiguousarray(f))
+    gen.close()
+
+
+def write_png(path, img):
+    """An RGB, RGBA or grey uint8/uint16 array as a PNG (OpenCV, independent of lbganim's reader)."""
+    import cv2
+
+    a = img
+    if a.ndim == 3 and a.shape[2] == 3:
+        a = cv2.cvtColor(a, cv2.COLOR_RGB2BGR)
+    elif a.ndim == 3 and a.shape[2] == 4:
+        a = cv2.cvtColor(a, cv2.COLOR_RGBA2BGRA)
+    assert cv2.imwrite(str(path), a)
+
+
+def read_video(path):
+    """(frames (n, H, W, 3), fps) of a video, read with imageio-ffmpeg (not lbganim's reader).
+
+    The header is parsed by imageio-ffmpeg's parser, the frame count checked against its own
+    counter. (imageio's FFMPEG plugin and imageio_ffmpeg.read_frames leave ffmpeg's pipes unclosed
+    when ffmpeg exits first, which filterwarnings=error turns into failures, so plain runs here.)
+    """
+    import imageio_ffmpeg
+    from imageio_ffmpeg._parsing import parse_ffmpeg_header
+
+    exe = imageio_ffmpeg.get_ffmpeg_exe()
+    probe = subprocess.run([exe, "-hide_banner", "-i", str(path)], capture_output=True, text=True)
+    meta = parse_ffmpeg_header(probe.stderr)
+    w, h = meta["size"]
+    raw = subprocess.run([exe, "-v", "error", "-i", str(path), "-f", "rawvideo", "-pix_fmt", "rgb24", "-"],
+                         capture_output=True, check=True).stdout
+    frames = np.frombuffer(raw, np.uint8).reshape(-1, h, w, 3)
+    assert len(frames) == imageio_ffmpeg.count_frames_and_secs(str(path))[0]
+    return frames, float(meta["fps"])
+
+
+# --------------------------------------------------------------------------------------------------
+# clips with a known rigid/affine motion (test_animate, test_shots, test_prefetch)
+# --------------------------------------------------------------------------------------------------
+
+CLIP_W, CLIP_H = 160, 120
+CLIP_CENTER = np.array([CLIP_W / 2.0, CLIP_H / 2.0])
+CLIP_DOT = 3.0  # about 1.3k dots on these textures
+CLIP_SP = StippleParams(size=CLIP_DOT)
+
+
+def motion_texture(seed=1, k=32):
+    """Continuous grey texture g(x, y) in [0, 1]: mean 0.5, std about 0.22, wavelengths 12-48 px."""
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(12.0, 48.0, k)
+    th = rng.uniform(0.0, 2 * np.pi, k)
+    ph = rng.uniform(0.0, 2 * np.pi, k)
+    amp = rng.uniform(0.5, 1.0, k)
+    kx, ky = 2 * np.pi / lam * np.cos(th), 2 * np.pi / lam * np.sin(th)
+    gain = 0.22 / math.sqrt(float((amp ** 2).sum()) / 2.0)
+
+    def g(x, y):
+        v = np.zeros_like(x)
+        for i in range(k):
+            v += amp[i] * np.sin(kx[i] * x + ky[i] * y + ph[i])
+        return np.clip(0.5 + gain * v, 0.0, 1.0)
+
+    return g
+
+
+class Motion:
+    """A rigid/affine motion per frame: ``fwd`` maps content at p in frame t to frame t+1."""
+
+    def __init__(self, name, A=np.eye(2), b=(0.0, 0.0), c=CLIP_CENTER):
+        self.name = name
+        self.A = np.asarray(A, np.float64)  # p' = c + A (p - c) + b
+        self.b = np.asarray(b, np.float64)
+        self.c = np.asarray(c, np.float64)
+
+    def fwd(self, p):
+        return self.c + (np.asarray(p, np.float64) - self.c) @ self.A.T + self.b
+
+    def inv_t(self, p, t):
+        """Where the content shown at p in frame t was in frame 0 (t steps back)."""
+        Ainv = np.linalg.inv(self.A)
+        q = np.asarray(p, np.float64)
+        for _ in range(t):
+            q = self.c + (q - self.b - self.c) @ Ainv.T
+        return q
+
+    def dense(self):
+        """Exact forward flow on the pixel-centre grid (OpenCV layout), float32 (H, W, 2)."""
+        p = pixel_centres()
+        return (self.fwd(p) - p).astype(np.float32).reshape(CLIP_H, CLIP_W, 2)
+
+
+def translate(dx, dy):
+    return Motion(f"translate({dx},{dy})", b=(dx, dy))
+
+
+def zoom(s):
+    return Motion(f"zoom({s})", A=s * np.eye(2))
+
+
+def rotate(deg):
+    a = math.radians(deg)
+    return Motion(f"rotate({deg})", A=[[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+
+
+def pixel_centres(ss=1):
+    """(H*W*ss*ss, 2) sample points, ``ss`` x ``ss`` per pixel, row-major."""
+    offs = (np.arange(ss) + 0.5) / ss
+    xs = (np.arange(CLIP_W)[:, None] + offs[None, :]).ravel()
+    ys = (np.arange(CLIP_H)[:, None] + offs[None, :]).ravel()
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def make_clip(motion, n, seed=1, cut_at=None, cut_seed=2):
+    """n grey uint8 frames (H, W); from ``cut_at`` on the texture is an unrelated one."""
+    p = pixel_centres()
+    frames = []
+    for t in range(n):
+        g = motion_texture(cut_seed if cut_at is not None and t >= cut_at else seed)
+        q = motion.inv_t(p, t)
+        frames.append((g(q[:, 0], q[:, 1]).reshape(CLIP_H, CLIP_W) * 255.0 + 0.5).astype(np.uint8))
+    return frames
+
+
+# --------------------------------------------------------------------------------------------------
+# small clips of a few hundred dots, scored against stills (test_video_tone, test_frame_speed)
+# --------------------------------------------------------------------------------------------------
+
+TONE_W, TONE_H = 96, 72
+TONE_SP = StippleParams(size=4.5)  # about 150 dots on a mid-grey picture
+
+
+class ExactFlow(FlowProvider):
+    """Hands the animator a known dense flow per frame pair (frame_index -> flow)."""
+
+    name = "exact"
+
+    def __init__(self, flows):
+        self.flows = flows
+
+    def __call__(self, prev, next, frame_index=0):
+        return self.flows[frame_index]
+
+
+def rho_of(u8):
+    return darkness(u8.astype(np.float32) / 255.0, DP)
+
+
+def run(frames, flow, ap=None, sp=TONE_SP):
+    """An Animator run frame by frame: the FrameResults."""
+    from lbganim.video.animate import AnimateParams, Animator
+
+    anim = Animator(sp, DP, ap or AnimateParams(), flow)
+    return [anim.frame(t, f) for t, f in enumerate(frames)]
+
+
+def points(res):
+    return dict(xy=res.xy, diameter=res.diameter, id=res.id, width=res.width, height=res.height)
+
+
+def ratio_to_still(res, rho, sp=TONE_SP, seeds=3):
+    """(tone error of a frame / that of a still of it, the first still's points).
+
+    With a few hundred dots one still's own tone error swings by 25-50 % with the seed,
+    so the reference is the mean over ``seeds`` stills of the frame.
+    """
+    from lbganim import stipple_image
+    from lbganim.metrics import coherence as M
+
+    stills = [points(stipple_image(None, sp.replace(seed=sp.seed + k), density=rho))
+              for k in range(seeds)]
+    sigma = max(2.0 * M.spacing(stills[0]["xy"]), 1.0)
+    ref = np.mean([M.tone_error(st, rho, sigma=sigma) for st in stills])
+    return M.tone_error(points(res), rho, sigma=sigma) / ref, stills[0]
+
+
+def smooth(seed, h=TONE_H, w=TONE_W, lo=0.2, hi=0.8, scale=6.0):
+    g = smooth_noise(np.random.default_rng(seed), h, w, scale)
+    return lo + (hi - lo) * g
+
+
+def u8(grey):
+    return (np.clip(grey, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+
+def half_moving_clip(n=8, speed=1.5):
+    """Left half an exactly static picture, right half a picture panning right; the exact
+    flow (0 on the left, (speed, 0) on the right)."""
+    W, H = TONE_W, TONE_H
+    left = smooth(3, w=W)
+    big = smooth(4, w=W + int(speed * n) + 8)
+    frames, flows = [], []
+    for t in range(n):
+        g = left.copy()
+        x = np.arange(W // 2, W) + 0.5 - speed * t + 8  # the right half samples the panned picture
+        cols = np.stack([np.interp(x, np.arange(big.shape[1]) + 0.5, big[r]) for r in range(H)])
+        g[:, W // 2:] = cols
+        frames.append(u8(g))
+        f = np.zeros((H, W, 2), np.float32)
+        f[:, W // 2:, 0] = speed
+        flows.append(f)
+    return frames, ExactFlow(flows)
