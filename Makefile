@@ -4,9 +4,15 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench report clean
+.PHONY: setup warm demo test bench report clean
 
-setup: $(STAMP)
+setup: $(STAMP) warm
+
+# numba's on-disk cache filled with every kernel, two families at once (about 90 s of compiling
+# on a fresh clone, a second or two when the cache is warm), so that the test suite's workers
+# and the first render load the kernels instead of each compiling them.
+warm: $(STAMP)
+	$(PY) -m lbganim.warmup
 
 # An editable install compiles none of the package's bytecode: where PYTHONDONTWRITEBYTECODE
 # is set (as on this machine), every lbganim process compiled 17k lines again, about 0.15 s.
@@ -20,8 +26,10 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m lbganim mandelbrot -o out/zoom.mp4 --points-dir out/zoom_points
 
-test: $(STAMP)
-	$(PY) -m pytest -q
+# Two workers (pytest-xdist), a test module's tests on one worker: modules share clips, renders
+# and module-level caches between their tests.
+test: setup
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m lbganim bench

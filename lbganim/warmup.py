@@ -1,5 +1,14 @@
-"""Compile (or load from the cache) every kernel on a tiny input before a progress bar starts."""
+"""Compile (or load from the cache) every kernel on a tiny input before a progress bar starts.
+
+``python -m lbganim.warmup`` (``make warm``, which ``make setup`` runs) fills numba's on-disk cache
+with every family of kernels, in up to two processes at once, so that what runs next (the test
+suite's workers, a render's) loads them instead of compiling them. :func:`lock_numba_cache` makes
+numba's cache safe for processes that compile the same function at once.
+"""
+import contextlib
 import functools
+import os
+import sys
 
 import numpy as np
 
@@ -15,3 +24,131 @@ def warmup():
     res = st.run()
     raster(res.xy, res.diameter, 8, 8)
     density_tables(rho, st.params, parallel=False)  # an animation's, made on its prefetch thread
+
+
+def warm_video():
+    """The frame loop's kernels (carried dots, active set, tone) on three 32x24 frames of a pan."""
+    from .flow import make_flow
+    from .params import AnimateParams, DensityParams, StippleParams
+    from .video.animate import Animator
+
+    warmup()
+    x = np.arange(40, dtype=np.float64)
+    frames = [np.tile((127.5 + 100.0 * np.sin((x[t:t + 32] + 0.5) / 3.0)).astype(np.uint8), (24, 1))
+              for t in range(3)]
+    anim = Animator(StippleParams(size=2.0), DensityParams(), AnimateParams(), make_flow("dis-fast"))
+    for t, f in enumerate(frames):
+        anim.frame(t, f)
+
+
+def warm_surface():
+    from .surface.pipeline import warmup as surface_warmup
+
+    surface_warmup()
+
+
+def warm_mandelbrot():
+    from .mandelbrot import MandelbrotView, render_density
+
+    render_density(MandelbrotView(-0.75, 0.0, 3.0, 16, 12))
+
+
+def warm_plotter():
+    from .plotter.tour import order
+
+    order(np.random.default_rng(0).random((40, 2)) * 10.0)
+
+
+def warm_colour():
+    from .colour.separation import ColourParams, coverages
+
+    rgb = np.random.default_rng(0).integers(0, 256, (4, 4, 3), dtype=np.uint8)
+    coverages(rgb, ColourParams(palette="#00ffff,#ff00ff,#000000"))
+
+
+def warm_metrics():
+    from .metrics.pointset import nn_distances
+
+    nn_distances(np.random.default_rng(0).random((50, 2)))
+
+
+# two groups of about the same compile time, with no kernel in both
+GROUPS = ((warm_video,), (warm_surface, warm_mandelbrot, warm_plotter, warm_colour, warm_metrics))
+
+
+def _warm_group(i):
+    lock_numba_cache()
+    for fn in GROUPS[i]:
+        fn()
+
+
+def lock_numba_cache():
+    """Make numba's on-disk cache (``cache=True``) safe for processes that compile at once.
+
+    numba updates a function's cache index by reading it, adding an entry and writing it back,
+    without a lock: two processes saving two signatures of one function at once can leave the
+    index naming one signature's data file while the file holds the other's. Here every save
+    holds an exclusive ``flock`` on a lock file beside the index (a load a shared one), so the
+    read-modify-write of the index and the data file's write are one step. Only this process's
+    numba is changed; a numba without these internals, or a system without ``fcntl``, is left as
+    it is.
+    """
+    try:
+        import fcntl
+
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:
+        return
+    if getattr(IndexDataCacheFile, "_lbganim_locked", False):
+        return
+
+    @contextlib.contextmanager
+    def flocked(cache_file, mode):
+        path = getattr(cache_file, "_index_path", None)
+        if path is None:
+            yield
+            return
+        try:
+            fd = os.open(path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:  # a read-only cache directory: numba falls back or fails on its own
+            yield
+            return
+        try:
+            fcntl.flock(fd, mode)
+            yield
+        finally:
+            os.close(fd)  # releases the lock
+
+    save, load = IndexDataCacheFile.save, IndexDataCacheFile.load
+
+    def locked_save(self, key, data):
+        with flocked(self, fcntl.LOCK_EX):
+            return save(self, key, data)
+
+    def locked_load(self, key):
+        with flocked(self, fcntl.LOCK_SH):
+            return load(self, key)
+
+    IndexDataCacheFile.save, IndexDataCacheFile.load = locked_save, locked_load
+    IndexDataCacheFile._lbganim_locked = True
+
+
+def main(argv=None):
+    """Fill numba's cache with every kernel family, in ``min(2, cores)`` processes."""
+    import concurrent.futures
+    import multiprocessing
+
+    jobs = min(len(GROUPS), os.cpu_count() or 1)
+    if jobs < 2:
+        for i in range(len(GROUPS)):
+            _warm_group(i)
+        return 0
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx) as pool:
+        for _ in pool.map(_warm_group, range(len(GROUPS))):
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
