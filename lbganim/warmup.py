@@ -42,21 +42,28 @@ def warm_video():
 
 
 def warm_surface():
+    from .surface import mesh as M
     from .surface.pipeline import warmup as surface_warmup
+    from .surface.quality import distances_to
 
     surface_warmup()
+    sphere = M.icosphere(1)
+    distances_to(sphere.V * 1.1, sphere)
 
 
 def warm_mandelbrot():
-    from .mandelbrot import MandelbrotView, render_density
+    from .mandelbrot import MandelbrotView, render_density, smooth_counts
 
-    render_density(MandelbrotView(-0.75, 0.0, 3.0, 16, 12))
+    view = MandelbrotView(-0.75, 0.0, 3.0, 16, 12)
+    render_density(view)
+    smooth_counts(view)
 
 
 def warm_plotter():
-    from .plotter.tour import order
+    from .plotter.tour import order, travel
 
-    order(np.random.default_rng(0).random((40, 2)) * 10.0)
+    xy = np.random.default_rng(0).random((40, 2)) * 10.0
+    travel(xy, order(xy))
 
 
 def warm_colour():
@@ -72,8 +79,15 @@ def warm_metrics():
     nn_distances(np.random.default_rng(0).random((50, 2)))
 
 
+def warm_evaluation():
+    from .evaluation.common import floyd_steinberg
+
+    floyd_steinberg(np.full((8, 8), 0.5), 10)
+
+
 # two groups of about the same compile time, with no kernel in both
-GROUPS = ((warm_video,), (warm_surface, warm_mandelbrot, warm_plotter, warm_colour, warm_metrics))
+GROUPS = ((warm_video,), (warm_surface, warm_mandelbrot, warm_plotter, warm_colour, warm_metrics,
+                                warm_evaluation))
 
 
 def _warm_group(i):
