@@ -2,10 +2,9 @@
 
 ``python -m lbganim.warmup`` (``make warm``, which ``make setup`` runs) fills numba's on-disk cache
 with every family of kernels, in up to two processes at once, so that what runs next (the test
-suite's workers, a render's) loads them instead of compiling them. :func:`lock_numba_cache` makes
-numba's cache safe for processes that compile the same function at once.
+suite's workers, a render's) loads them instead of compiling them. The processes may compile
+one function at once: :func:`lbganim.kernels.cache_lock.lock_numba_cache` makes that safe.
 """
-import contextlib
 import functools
 import os
 import sys
@@ -91,60 +90,8 @@ GROUPS = ((warm_video,), (warm_surface, warm_mandelbrot, warm_plotter, warm_colo
 
 
 def _warm_group(i):
-    lock_numba_cache()
     for fn in GROUPS[i]:
         fn()
-
-
-def lock_numba_cache():
-    """Make numba's on-disk cache (``cache=True``) safe for processes that compile at once.
-
-    numba updates a function's cache index by reading it, adding an entry and writing it back,
-    without a lock: two processes saving two signatures of one function at once can leave the
-    index naming one signature's data file while the file holds the other's. Here every save
-    holds an exclusive ``flock`` on a lock file beside the index (a load a shared one), so the
-    read-modify-write of the index and the data file's write are one step. Only this process's
-    numba is changed; a numba without these internals, or a system without ``fcntl``, is left as
-    it is.
-    """
-    try:
-        import fcntl
-
-        from numba.core.caching import IndexDataCacheFile
-    except ImportError:
-        return
-    if getattr(IndexDataCacheFile, "_lbganim_locked", False):
-        return
-
-    @contextlib.contextmanager
-    def flocked(cache_file, mode):
-        path = getattr(cache_file, "_index_path", None)
-        if path is None:
-            yield
-            return
-        try:
-            fd = os.open(path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError:  # a read-only cache directory: numba falls back or fails on its own
-            yield
-            return
-        try:
-            fcntl.flock(fd, mode)
-            yield
-        finally:
-            os.close(fd)  # releases the lock
-
-    save, load = IndexDataCacheFile.save, IndexDataCacheFile.load
-
-    def locked_save(self, key, data):
-        with flocked(self, fcntl.LOCK_EX):
-            return save(self, key, data)
-
-    def locked_load(self, key):
-        with flocked(self, fcntl.LOCK_SH):
-            return load(self, key)
-
-    IndexDataCacheFile.save, IndexDataCacheFile.load = locked_save, locked_load
-    IndexDataCacheFile._lbganim_locked = True
 
 
 def main(argv=None):

@@ -10,10 +10,6 @@ from helpers import smooth_noise, texture, write_mp4, write_png  # noqa: F401
 
 
 def pytest_configure(config):
-    # workers of pytest-xdist (make test) may compile the same kernel at once
-    from lbganim.warmup import lock_numba_cache
-
-    lock_numba_cache()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         # two workers of two numba threads each on two cores: threads waiting for a parallel
         # kernel's next launch sleep instead of spinning on a core the other worker needs

@@ -1,9 +1,9 @@
-"""numba's on-disk cache made safe for processes that compile at once (lbganim.warmup)."""
+"""numba's on-disk cache made safe for processes that compile at once (lbganim.kernels.cache_lock)."""
 import fcntl
 import os
 import threading
 
-from lbganim.warmup import lock_numba_cache
+from lbganim.kernels.cache_lock import lock_numba_cache
 
 
 def test_a_cache_save_waits_for_the_lock_holder(tmp_path):

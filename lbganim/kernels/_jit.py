@@ -7,6 +7,10 @@ import functools
 
 import numba
 
+from .cache_lock import lock_numba_cache
+
+lock_numba_cache()  # before the first kernel is compiled or loaded
+
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 #: serial kernel
