@@ -27,9 +27,11 @@ demo: $(STAMP)
 	$(PY) -m lbganim mandelbrot -o out/zoom.mp4 --points-dir out/zoom_points
 
 # Two workers (pytest-xdist), a test module's tests on one worker: modules share clips, renders
-# and module-level caches between their tests.
+# and module-level caches between their tests. pytest rewrites the asserts of the test modules and
+# of its plugins' packages (hypothesis, anyio: 118 modules) in every process; with bytecode writing
+# on, the controller's rewrite is cached for the workers and for later runs.
 test: setup
-	$(PY) -m pytest -q -n 2 --dist loadfile
+	env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m lbganim bench
