@@ -4,20 +4,23 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo demo-deep test bench report studio clean
+.PHONY: setup warm demo demo-deep test bench report studio clean
 
-setup: $(STAMP)
+setup: $(STAMP) warm
+
+# numba's on-disk cache filled with every kernel, two families at once (about 90 s of compiling
+# on a fresh clone, a second or two when the cache is warm), so that the test suite's workers
+# and the first render load the kernels instead of each compiling them.
+warm: $(STAMP)
+	$(PY) -m lbganim.warmup
 
 # An editable install compiles none of the package's bytecode: where PYTHONDONTWRITEBYTECODE
 # is set (as on this machine), every lbganim process compiled 17k lines again, about 0.15 s.
-# numba compiles the kernels on their first call (15-27 s a kind of work): lbganim.warmup
-# runs each kind once on tiny inputs, so they are compiled into the cache beside the sources.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
 	$(PY) -m compileall -q lbganim
-	$(PY) -m lbganim.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -27,8 +30,12 @@ demo: $(STAMP)
 demo-deep: $(STAMP)
 	$(PY) -m lbganim mandelbrot --config configs/deep.toml -o out/deep.mp4 --points-dir out/deep_points
 
-test: $(STAMP)
-	$(PY) -m pytest -q
+# Two workers (pytest-xdist), a test module's tests on one worker: modules share clips, renders
+# and module-level caches between their tests. pytest rewrites the asserts of the test modules and
+# of its plugins' packages (hypothesis, anyio: 118 modules) in every process; with bytecode writing
+# on, the controller's rewrite is cached for the workers and for later runs.
+test: setup
+	env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest -q -n 2 --dist loadfile
 
 # every table, also written to docs/benchmarks.md with the date, machine and commit;
 # `make bench BENCH_FLAGS=--quick` for a short check that the report is produced

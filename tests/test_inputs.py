@@ -498,7 +498,9 @@ def test_first_compile_is_announced(tmp_path, monkeypatch):
 
 def test_make_setup_compiles_the_kernels():
     text = (ROOT / "Makefile").read_text()
-    recipe = text[text.index("$(STAMP): pyproject.toml"):text.index("\ndemo:")]
+    assert "\nsetup: $(STAMP) warm\n" in text  # make setup (and so make test) warms
+    recipe = text[text.index("\nwarm:"):]
+    recipe = recipe[:recipe.index("\n\n")]
     assert "-m lbganim.warmup" in recipe
     from lbganim.warmup import KERNEL_MODULES
 
