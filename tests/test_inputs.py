@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import write_mp4, write_png
+from helpers import write_mp4, write_png
 from lbganim.cli import main
 
 import lbganim  # noqa: E402

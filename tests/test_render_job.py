@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import write_png
+from helpers import write_png
 from lbganim.cli import main
 from lbganim.cli.video import job_from_args
 from lbganim.errors import LbganimError

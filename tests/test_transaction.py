@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import write_png
+from helpers import write_png
 from lbganim.cli import main
 from lbganim.io import transaction as T
 

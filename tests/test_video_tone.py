@@ -379,7 +379,7 @@ def test_dim_footage_cut_restarts_the_shot():
     """A pan over a dim, low-contrast texture (grey 0.1-0.35) with a cut to another: the cut
     scored 0.033 in grey units, under the threshold, so the dots followed across it (the
     cut frame's tone 1.37x a still's, 15 % of the dots lost); found, the shot restarts."""
-    from test_animate import make_clip, translate
+    from helpers import make_clip, translate
 
     frames = make_clip(translate(3.0, 1.0), 16, seed=1, cut_at=8, cut_seed=2)
     frames = [u8(0.1 + 0.25 * f.astype(np.float32) / 255.0) for f in frames]
