@@ -9,6 +9,7 @@ Dask, numpy or numba (see :mod:`lbganim.video.distributed` for the cluster itsel
 from __future__ import annotations
 
 import signal
+import sys
 
 from ..errors import LbganimError
 
@@ -48,6 +49,13 @@ def prestart_local_workers():
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
+    # The resource tracker unlinks the semaphores a stopped render leaves (a Ctrl-C while
+    # the cluster starts); it would also warn of them on standard error, a second line
+    # after the stop's one. It takes its warning filters from the interpreter's -W flags,
+    # which it is started with from sys.warnoptions.
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    if quiet not in sys.warnoptions:
+        sys.warnoptions.append(quiet)
     # (the resource tracker first: starting it unblocks SIGINT in the calling thread)
     resource_tracker.ensure_running()
     # as Dask's nanny does before it starts a worker process (its pre-spawn-environ):
