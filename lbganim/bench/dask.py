@@ -90,7 +90,8 @@ def _render(clip: Path, out: Path, extra=()) -> tuple[float, float]:
     log = tempfile.TemporaryFile("w+")  # not a pipe: nobody reads it while the command runs
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "lbganim", "video", str(clip), "-o", str(out / "out.mp4"),
-                             "--points-dir", str(out / "pts"), "--size", str(DOT), "-q", *extra],
+                             "--points-dir", str(out / "pts"), "--size", str(DOT), "-q", "--replace",
+                             *extra],  # each round replaces the last round's frames
                             stdout=subprocess.DEVNULL, stderr=log, text=True)
     me, servers, cpu = psutil.Process(proc.pid), {}, {}
     for k in itertools.count():
