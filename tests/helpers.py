@@ -259,3 +259,25 @@ def half_moving_clip(n=8, speed=1.5):
         f[:, W // 2:, 0] = speed
         flows.append(f)
     return frames, ExactFlow(flows)
+
+
+def run_cli(capsys, *argv):
+    """(exit status, stderr) of ``lbganim ARGV`` run in this process; a raised exception
+    would be a traceback (argparse's exit is a status)."""
+    from lbganim.cli import main
+
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as e:  # argparse
+        rc = e.code
+    return rc, capsys.readouterr().err
+
+
+def one_line(err, *needles):
+    """``err`` is one line, no traceback, holding every needle; returns it."""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in err, err
+    return err

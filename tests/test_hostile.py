@@ -16,28 +16,11 @@ import zlib
 import numpy as np
 import pytest
 
-from helpers import write_mp4, write_png
-from lbganim.cli import main
+from helpers import one_line, write_mp4, write_png
+from helpers import run_cli as run
 from lbganim.io.points import load_points, save_points
 
 FAST = ["--size", "3", "-q"]
-
-
-def run(capsys, *argv):
-    """(exit status, stderr) of main(); a raised exception would be a traceback."""
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:  # argparse
-        rc = e.code
-    return rc, capsys.readouterr().err
-
-
-def one_line(err, *needles):
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    for n in needles:
-        assert n in err, err
 
 
 def grey(h=48, w=64):

@@ -14,31 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import write_mp4, write_png
+from helpers import one_line, write_mp4, write_png
+from helpers import run_cli as run
 from lbganim.cli import main
 
 import lbganim  # noqa: E402
 
 ROOT = Path(lbganim.__file__).resolve().parent.parent  # the checkout under test
 FAST = ["--size", "3", "-q"]
-
-
-def run(capsys, *argv):
-    """(exit status, stderr) of main(); a raised exception would be a traceback."""
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:  # argparse
-        rc = e.code
-    return rc, capsys.readouterr().err
-
-
-def one_line(err, *needles):
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    for n in needles:
-        assert n in err, err
-    return err
 
 
 def grey(h=40, w=56):

@@ -11,27 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import write_png
+from helpers import one_line, write_png
+from helpers import run_cli as run
 from lbganim.cli import main
 from lbganim.io import transaction as T
 
 FAST = ["--size", "4", "-q"]
-
-
-def run(capsys, *argv):
-    try:
-        rc = main([str(a) for a in argv])
-    except SystemExit as e:
-        rc = e.code
-    return rc, capsys.readouterr().err
-
-
-def one_line(err, *needles):
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    for n in needles:
-        assert n in err, err
 
 
 def grey(h=40, w=56, shift=0):
