@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .remesh import flip_keeps_surface
+
 #: a triangle's score per unit of Q (Q 0.4 scores 20, the angle floor)
 Q_SCALE = 50.0
 #: the pattern search's directions in the tangent plane, and its step lengths (shares of
@@ -139,17 +141,8 @@ def _flip_pass(V, F, floor, max_turn_deg, boundary):
             d = F[g, (h2 % 3 + 2) % 3]
             if c == d or min(c, d) * nv + max(c, d) in edges or val[u] <= 3 or val[v] <= 3:
                 continue
-            o1 = np.cross(V[v] - V[u], V[c] - V[u])
-            o2 = np.cross(V[u] - V[v], V[d] - V[v])
-            if o1 @ o2 < cos_turn * np.linalg.norm(o1) * np.linalg.norm(o2):
+            if not flip_keeps_surface(V, u, v, c, d, cos_turn):
                 continue  # a crease: the flip would move the surface
-            old = o1 + o2
-            old /= max(np.linalg.norm(old), 1e-300)
-            n1 = np.cross(V[d] - V[u], V[c] - V[u])
-            n2 = np.cross(V[v] - V[d], V[c] - V[d])
-            l1, l2 = np.linalg.norm(n1), np.linalg.norm(n2)
-            if l1 <= 0 or l2 <= 0 or n1 @ old < cos_turn * l1 or n2 @ old < cos_turn * l2:
-                continue
             before = min(s[f], s[g])
             after = float(_score(V[[u, d]], V[[d, v]], V[[c, c]]).min())
             if after > before + 1e-9 and (best is None or after > best[0]):

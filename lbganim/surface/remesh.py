@@ -103,6 +103,23 @@ def _angle_at(P, A, B):
     return np.arccos(np.clip(c, -1.0, 1.0))
 
 
+def flip_keeps_surface(V, u, v, c, d, cos_turn: float) -> bool:
+    """Whether flipping edge (u, v) of the triangles (u, v, c) and (v, u, d) to (c, d)
+    keeps the surface: the pair is flat across the edge (its normals within ``cos_turn``,
+    no crease) and neither new triangle (u, d, c), (d, v, c) is degenerate or turns away
+    from the pair's mean normal by more than that."""
+    o1 = np.cross(V[v] - V[u], V[c] - V[u])
+    o2 = np.cross(V[u] - V[v], V[d] - V[v])
+    if o1 @ o2 < cos_turn * np.linalg.norm(o1) * np.linalg.norm(o2):
+        return False
+    old = o1 + o2
+    old /= max(np.linalg.norm(old), 1e-300)
+    n1 = np.cross(V[d] - V[u], V[c] - V[u])
+    n2 = np.cross(V[v] - V[d], V[c] - V[d])
+    l1, l2 = np.linalg.norm(n1), np.linalg.norm(n2)
+    return not (l1 <= 0 or l2 <= 0 or n1 @ old < cos_turn * l1 or n2 @ old < cos_turn * l2)
+
+
 def delaunay_flips(V, F, rounds=4, max_turn_deg=15.0):
     """Flip edges whose opposite angles add up to more than 180 degrees (the Delaunay
     criterion in each triangle's own plane), where the old pair is flat within
@@ -142,17 +159,8 @@ def delaunay_flips(V, F, rounds=4, max_turn_deg=15.0):
             u, v, c, d = a[h1], b[h1], opp[h1], opp[h2]
             if c == d or min(c, d) * n + max(c, d) in edges:
                 continue
-            o1 = np.cross(V[v] - V[u], V[c] - V[u])
-            o2 = np.cross(V[u] - V[v], V[d] - V[v])
-            if o1 @ o2 < cos_turn * np.linalg.norm(o1) * np.linalg.norm(o2):
-                continue  # a crease: keep its edge
-            old = o1 + o2
-            old /= max(np.linalg.norm(old), 1e-300)
-            n1 = np.cross(V[d] - V[u], V[c] - V[u])
-            n2 = np.cross(V[v] - V[d], V[c] - V[d])
-            l1, l2 = np.linalg.norm(n1), np.linalg.norm(n2)
-            if l1 <= 0 or l2 <= 0 or n1 @ old < cos_turn * l1 or n2 @ old < cos_turn * l2:
-                continue
+            if not flip_keeps_surface(V, u, v, c, d, cos_turn):
+                continue  # a crease, or the new pair would turn away from the old
             F[f1] = (u, d, c)
             F[f2] = (d, v, c)
             touched[f1] = touched[f2] = True
