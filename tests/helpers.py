@@ -281,3 +281,10 @@ def one_line(err, *needles):
     for n in needles:
         assert n in err, err
     return err
+
+
+def ramp(h=40, w=56, shift=0):
+    """uint8 (h, w): a horizontal grey ramp (wrapping at ``shift`` px) with a vertical ripple,
+    the small test picture of the CLI tests."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    return np.clip(60 + 150 * ((xx + shift) % w) / (w - 1) + 30 * np.sin(yy / 5.0), 0, 255).astype(np.uint8)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from helpers import one_line, write_mp4, write_png
+from helpers import ramp as grey
 from helpers import run_cli as run
 from lbganim.cli import main
 
@@ -22,11 +23,6 @@ import lbganim  # noqa: E402
 
 ROOT = Path(lbganim.__file__).resolve().parent.parent  # the checkout under test
 FAST = ["--size", "3", "-q"]
-
-
-def grey(h=40, w=56):
-    yy, xx = np.mgrid[0:h, 0:w]
-    return np.clip(60 + 150 * xx / (w - 1) + 30 * np.sin(yy / 5.0), 0, 255).astype(np.uint8)
 
 
 def colour(h=40, w=56):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from helpers import write_png
+from helpers import ramp as grey
 from lbganim.cli import main
 from lbganim.cli.video import job_from_args
 from lbganim.errors import LbganimError
@@ -13,11 +14,6 @@ from lbganim.io.points import load_points
 from lbganim.video import job as J
 
 FAST = ["--size", "4", "-q"]
-
-
-def grey(h=40, w=56, shift=0):
-    yy, xx = np.mgrid[0:h, 0:w]
-    return np.clip(60 + 150 * ((xx + shift) % w) / (w - 1) + 30 * np.sin(yy / 5.0), 0, 255).astype(np.uint8)
 
 
 @pytest.fixture

@@ -8,20 +8,15 @@ import signal
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from helpers import one_line, write_png
+from helpers import ramp as grey
 from helpers import run_cli as run
 from lbganim.cli import main
 from lbganim.io import transaction as T
 
 FAST = ["--size", "4", "-q"]
-
-
-def grey(h=40, w=56, shift=0):
-    yy, xx = np.mgrid[0:h, 0:w]
-    return np.clip(60 + 150 * ((xx + shift) % w) / (w - 1) + 30 * np.sin(yy / 5.0), 0, 255).astype(np.uint8)
 
 
 @pytest.fixture
