@@ -86,19 +86,34 @@ def _svg_area(shape_d):
                 area += S.polygon_area(pts)
         return abs(area)
     nums = [float(v) for v in re.findall(r"-?\d+\.?\d*", shape_d)]
+    if "L" not in shape_d:  # M-r,0 A...: a dash of ratio 1, a circle
+        return math.pi * nums[0] ** 2
     h, r = -nums[0], -nums[1]  # M-h,-r: the straight part's half length and the end radius
     return 2 * h * 2 * r + math.pi * r * r
 
 
 @pytest.mark.parametrize("name", SHAPED)
-def test_svg_shape_area_is_exact(name):
-    xy, d, size = _grid_dots(3)
+@pytest.mark.parametrize("dark", [False, True])
+def test_svg_shape_area_is_exact(name, dark):
+    """Every shape written (one, or the fitted steps of dashes and rings on a dark
+    picture) has area pi/4; every dot uses one of them at its diameter."""
+    if dark:
+        res = _stipple(_dark_picture(48))
+        xy, d, size = res.xy, res.diameter, 48
+    else:
+        xy, d, size = _grid_dots(3)
     text = Style(name).svg(xy, d, size, size)
-    shape_d = re.search(r'<path id="s0" d="([^"]+)"', text).group(1)
-    assert _svg_area(shape_d) == pytest.approx(math.pi / 4, rel=2e-4)  # 5 digits in the file
+    defs = dict(re.findall(r'<path id="([^"]+)" d="([^"]+)"', text))
+    assert defs and all(k == "s0" or k.startswith("s0-") for k in defs)
+    for shape_d in defs.values():
+        assert _svg_area(shape_d) == pytest.approx(math.pi / 4, rel=2e-4)  # 5 digits in the file
+    used = re.findall(r'xlink:href="#([^"]+)"', text)
+    assert len(used) == len(d) and set(used) == set(defs)
     scales = [float(v) for v in re.findall(r"scale\(([\d.]+)\)", text)]
     np.testing.assert_allclose(scales, d, atol=6e-4)
-    assert text.count("<use ") == len(d) and text.count("<path id=") == 1
+    assert text.count("<use ") == len(d)
+    if name in ("dashes", "ring"):
+        assert (len(defs) > 1) == dark  # far-apart dots: the one full shape
 
 
 def test_line_svg_ink():
@@ -263,6 +278,74 @@ def test_line_follows_a_pan():
 
 
 # -- the tone --------------------------------------------------------------------------------
+def _dark_picture(size=128):
+    """Dark tones (0.69-0.95) with soft structure: dots fill most of their cells."""
+    yy, xx = np.mgrid[0:size, 0:size] + 0.5
+    return (0.82 + 0.13 * np.cos(xx / size * 7.0) * np.sin(yy / size * 5.0 + 0.5)).astype(np.float32)
+
+
+def _tone_err(img, rho, sigma=3.0):
+    import cv2
+
+    m = int(3 * sigma)
+    dark = 1.0 - img.astype(np.float64) / 255.0
+    b = cv2.GaussianBlur(dark, (0, 0), sigma)
+    r = cv2.GaussianBlur(rho.astype(np.float64), (0, 0), sigma)
+    return np.abs(b - r)[m:-m, m:-m].mean()
+
+
+@pytest.fixture(scope="module")
+def dark_stipple():
+    rho = _dark_picture()
+    return rho, _stipple(rho)
+
+
+@pytest.mark.parametrize("name", NAMES[1:])
+def test_tone_error_within_dots_on_a_dark_picture(name, dark_stipple):
+    """Where dots fill most of their cells, every style's blurred rendering is within
+    1.3 times the dots' tone error (long dashes and wide rings overlap and lose ink
+    unless fitted to their cells)."""
+    from lbganim.render import raster
+
+    rho, res = dark_stipple
+    base = _tone_err(raster(res.xy, res.diameter, 128, 128), rho)
+    e = _tone_err(raster(res.xy, res.diameter, 128, 128, style=Style(name), ids=res.id), rho)
+    assert e <= 1.3 * base, (name, e, base)
+
+
+@pytest.mark.parametrize("name", ["dashes", "ring"])
+def test_fitted_shapes_keep_every_dot_ink(name, dark_stipple):
+    """On a dark picture dashes and rings change shape per dot, each polygon still of
+    its dot's ink; where there is room (light tone) they keep the requested shape."""
+    from lbganim.styles import fit
+
+    _, res = dark_stipple
+    st = Style(name)
+    verts, cstart, dstart = st.polygons(res.xy, res.diameter, 128, 128, ids=res.id)
+    area = np.array([sum(S.polygon_area(verts[cstart[c]:cstart[c + 1]]) for c in range(dstart[i], dstart[i + 1]))
+                     for i in range(len(dstart) - 1)])
+    np.testing.assert_allclose(np.sort(np.abs(area)), np.sort(math.pi / 4 * res.diameter ** 2), rtol=1e-9)
+    _, shapes, index = st.geometry(res.xy, res.diameter, 128, 128, res.id)
+    assert index.min() < fit.LEVELS and len(np.unique(index)) > 2  # fitted in dark tone
+    light = _stipple(np.full((64, 64), 0.15, np.float32))
+    _, shapes, index = st.geometry(light.xy, light.diameter, 64, 64, light.id)
+    inner = (light.xy > 6).all(1) & (light.xy < 58).all(1)
+    assert np.mean(index[inner] == fit.LEVELS) > 0.95  # the requested ratio / hole
+    if name == "dashes":
+        assert shapes[fit.LEVELS].ratio == st.dash_ratio and shapes[0].ratio == 1.0
+
+
+def test_dash_ratio_of_length_known_answers():
+    from lbganim.styles import fit
+
+    for r in (1.0, 1.7, 3.0):
+        w = math.sqrt((math.pi / 4) / (r - 1 + math.pi / 4))
+        assert fit.dash_ratio_of_length(np.array([math.pi / 4]), np.array([r * w]), 5.0)[0] == pytest.approx(r)
+    # capped by the requested ratio; too short for even a disk: ratio 1
+    assert fit.dash_ratio_of_length(np.array([1.0]), np.array([100.0]), 3.0)[0] == 3.0
+    assert fit.dash_ratio_of_length(np.array([1.0]), np.array([0.1]), 3.0)[0] == 1.0
+
+
 def test_tone_error_within_dots():
     """A blurred rendering of each style matches the darkness about as well as the dots."""
     import cv2
@@ -367,3 +450,64 @@ def test_vpype_plugin_runs_in_vpype(tmp_path):
         doc = vpype_cli.execute(f"lbganim {img} --size 3 --style {style} linesort")
         n = sum(len(lc) for lc in doc.layers.values())
         assert isinstance(doc, vp.Document) and n > 20 if want is None else n == want
+
+
+# -- glyph files with holes -------------------------------------------------------------------
+HOLED = {  # a square with a square hole: even-odd with both wound alike, non-zero wound apart
+    "evenodd": '<path fill-rule="evenodd" d="M0,0 L10,0 L10,10 L0,10 Z M3,3 L7,3 L7,6 L3,7 Z"/>',
+    "nonzero": '<path d="M0,0 L10,0 L10,10 L0,10 Z M3,3 L3,7 L7,6 L7,3 Z"/>',
+}
+
+
+def _seg_dist(p, a, b):
+    """Distance of points p (K, 2) to segments a-b (M, 2): (K, M)."""
+    ab = b - a
+    t = np.clip(((p[:, None] - a[None]) * ab[None]).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-300)[None], 0, 1)
+    q = a[None] + t[..., None] * ab[None]
+    return np.hypot(*(p[:, None] - q).transpose(2, 0, 1))
+
+
+@pytest.mark.parametrize("rule", sorted(HOLED))
+def test_glyph_with_a_hole(tmp_path, rule):
+    """A glyph file's hole is empty in the raster and never crossed by a plotter stroke,
+    whichever fill rule the path uses; the rest of the glyph is filled by the strokes."""
+    from lbganim.plotter import PenLayer, PlotterParams, plot
+    from lbganim.styles import plot as P
+
+    f = tmp_path / "holed.svg"
+    f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">{HOLED[rule]}</svg>')
+    st = Style(f"glyph:{f}", "25")
+    sh = st.shape
+    assert sh.area() == pytest.approx(math.pi / 4) and len(sh.contours) == 2
+    # the raster: each dot its ink, the hole's middle white
+    img = st.raster(np.array([[20.0, 20.0]]), np.array([24.0]), 40, 40)
+    assert (1 - img / 255.0).sum() == pytest.approx(math.pi / 4 * 24 ** 2, rel=0.01)
+    c, s = math.cos(math.radians(25)), math.sin(math.radians(25))
+    rot = np.array([[c, -s], [s, c]])
+    centre = (sh.contours[1].mean(0) * 24) @ rot.T + 20.0
+    assert img[int(centre[1]), int(centre[0])] == 255
+    # the pen strokes of one large glyph (mm)
+    pen, size = 0.3, 8.0
+    polys = P.strokes(st, np.array([[50.0, 40.0]]), np.array([size]), np.array([math.radians(25)]), pen)
+    assert 1 <= len(polys) <= 4  # joined where the join crosses no edge
+    outer, hole = ((cc * size) @ rot.T + [50.0, 40.0] for cc in sh.contours)
+    pts = np.vstack(polys)
+    assert not any(S._inside(p, hole) for p in pts)
+    assert all(S._inside(p, outer) for p in pts)
+    for poly in polys:  # no stroke crosses the hole's edges (nor the outline)
+        for cc in (hole, outer):
+            assert not P._crosses(poly[:-1, None], poly[1:, None], cc[None], np.roll(cc, -1, 0)[None])
+    # filled: every point of the glyph half a pen from its edges is near a stroke
+    lo, hi = outer.min(0), outer.max(0)
+    g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 60), np.linspace(lo[1], hi[1], 60)), -1).reshape(-1, 2)
+    edges_a = np.vstack([outer, hole])
+    edges_b = np.vstack([np.roll(outer, -1, 0), np.roll(hole, -1, 0)])
+    inside = np.array([S._inside(p, outer) and not S._inside(p, hole) for p in g])
+    far = _seg_dist(g, edges_a, edges_b).min(1) > 0.5 * pen
+    q = g[inside & far]
+    near = np.min([_seg_dist(q, p[:-1], p[1:]).min(1) for p in polys], axis=0)
+    assert near.max() <= 0.5 * pen  # under the pen of a stroke
+    # the whole plotter file: one path per stroke
+    xy, d, sz = _grid_dots(3)
+    pl = plot([PenLayer(xy, d)], sz, sz, PlotterParams(pen_width=0.3), style=st)
+    assert pl.strokes == pl.svg.count("<path ") > len(xy)

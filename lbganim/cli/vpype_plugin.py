@@ -30,8 +30,8 @@ def strokes(res, style, pen: float, scale: float = 1.0) -> list:
     else:
         from ..styles.plot import strokes as style_strokes
 
-        ang = style.angles(res.xy, res.diameter, res.width, res.height, res.id)
-        polys = style_strokes(style, xy, d, ang, pen)
+        ang, shapes, index = style.geometry(res.xy, res.diameter, res.width, res.height, res.id)
+        polys = style_strokes(style, xy, d, ang, pen, shapes, index)
     return [p[:, 0] + 1j * p[:, 1] for p in polys]
 
 

@@ -250,17 +250,18 @@ def plot(layers: list[PenLayer], width, height, params: PlotterParams = PlotterP
             else:
                 from ..styles.plot import strokes as style_strokes
 
-                ang = style.angles(np.asarray(layer.xy, np.float64).reshape(-1, 2), layer.diameter,
-                                   width, height, layer.ids)
-                polys = style_strokes(style, xy[order], dmm[order], ang[order], pen)
+                ang, shapes, index = style.geometry(np.asarray(layer.xy, np.float64).reshape(-1, 2),
+                                                    layer.diameter, width, height, layer.ids, dot_scale)
+                polys = style_strokes(style, xy[order], dmm[order], ang[order], pen, shapes, index[order])
             last = None
+            n_paths = len(paths)
             for pts in polys:
                 if style is not None and last is not None:
                     up += float(np.hypot(*(pts[0] - last)))
                 last = pts[-1]
                 down += float(np.hypot(*np.diff(pts, axis=0).T).sum())
                 paths.append('<path d="M' + " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in pts.tolist()) + '"/>')
-            strokes += len(order)
+            strokes += len(paths) - n_paths
         label = f"{li} {layer.name}".replace('"', "'").replace("<", "").replace("&", "")
         groups.append(f'<g inkscape:groupmode="layer" inkscape:label="{label}" id="layer{li}" '
                       f'fill="none" stroke="{layer.colour}" stroke-width="{_fmt(pen)}" '

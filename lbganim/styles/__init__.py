@@ -8,7 +8,8 @@ style object: the round-dot renderer draws it, unchanged.
 
 :func:`make` builds a :class:`Style` from the render parameters; its ``raster`` and
 ``svg`` take the same arguments as :func:`lbganim.render.raster` / ``svg`` plus the dots'
-ids (for ``random`` angles and the line's repair between frames).
+ids (for ``random`` angles and the line's repair between frames). Dashes and the ring are
+fitted to their dots' cells (:mod:`.fit`): shorter dashes and smaller holes in dark tone.
 """
 from __future__ import annotations
 
@@ -57,6 +58,15 @@ class Style:
         self.orientation = O.parse(orientation)
         self.dash_ratio = float(dash_ratio)
         self.shape = S.dash(dash_ratio) if self.kind == "dashes" else shape
+        self.family = None  # the fitted steps of a dash or the ring (.fit), from a disk up
+        if self.kind == "dashes":
+            from .fit import dash_family
+
+            self.family = dash_family(self.dash_ratio)
+        elif self.kind == "glyph" and shape is not None and shape.name == "ring" and _is_builtin(style):
+            from .fit import ring_family
+
+            self.family = ring_family()
         self._lines = {}
 
     # -- geometry ------------------------------------------------------------------------
@@ -64,6 +74,22 @@ class Style:
         if self.kind == "glyph" and self.orientation == "structure" and self.shape.name in ("ring",):
             return np.zeros(len(xy))  # a round glyph: no direction to show
         return O.angles(xy, diameter, width, height, self.orientation, ids)
+
+    def geometry(self, xy, diameter, width, height, ids=None, dot_scale=1.0):
+        """(angles, shapes, index): each dot's angle and its shape ``shapes[index[i]]``
+        (dashes and glyphs), fitted to the cells of dots drawn ``dot_scale`` times
+        ``diameter`` wide (input pixels)."""
+        xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        ang = self.angles(xy, diameter, width, height, ids)
+        if self.family is None or len(xy) == 0:
+            return ang, (self.shape,), np.zeros(len(xy), np.int64)
+        from . import fit
+
+        stats = fit.cell_stats(xy, width, height)
+        d = np.asarray(diameter, np.float64) * dot_scale
+        if self.kind == "dashes":
+            return ang, self.family, fit.dash_levels(stats, d, ang, self.dash_ratio)
+        return ang, self.family, fit.ring_levels(stats, d)
 
     def line(self, xy, diameter, ids=None, layer=0):
         """The closed tour through the dots (int64 (N,)), repaired from the last call's."""
@@ -77,7 +103,7 @@ class Style:
     # -- drawing -------------------------------------------------------------------------
     def polygons(self, xy, diameter, width, height, *, ids=None, scale=1.0, dot_scale=1.0, layer=0):
         """(verts, cstart, dstart) in output pixels (``scale`` per input pixel)."""
-        from .raster import place
+        from .raster import place, place_family
 
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
         d = np.asarray(diameter, np.float64) * dot_scale
@@ -86,8 +112,10 @@ class Style:
 
             tour = self.line(xy, diameter, ids, layer)
             return pieces(xy * scale, d * scale, tour)
-        ang = self.angles(xy, diameter, width, height, ids)
-        return place(self.shape, xy * scale, d * scale, ang)
+        ang, shapes, index = self.geometry(xy, diameter, width, height, ids, dot_scale)
+        if len(shapes) == 1:
+            return place(self.shape, xy * scale, d * scale, ang)
+        return place_family(shapes, index, xy * scale, d * scale, ang)
 
     def raster(self, xy, diameter, width, height, *, ids=None, scale=1.0, dot_scale=1.0, layer=0):
         """uint8 (round(H*scale), round(W*scale)) image, black on white."""
@@ -104,15 +132,17 @@ class Style:
                  prefix="s") -> tuple[str, str]:
         """(defs, body): the shape once in ``<defs>`` and one ``<use>`` per dot, or the
         line as one closed path."""
-        from .svg import line_path, uses
+        from .svg import line_path, uses, uses_family
 
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
         d = np.asarray(diameter, np.float64) * dot_scale
         if self.kind == "line":
             tour = self.line(xy, diameter, ids, layer)
             return "", line_path(xy, d, tour)
-        ang = self.angles(xy, diameter, width, height, ids)
-        return uses(self.shape, xy, d, ang, f"{prefix}{layer}")
+        ang, shapes, index = self.geometry(xy, diameter, width, height, ids, dot_scale)
+        if len(shapes) == 1:
+            return uses(self.shape, xy, d, ang, f"{prefix}{layer}")
+        return uses_family(shapes, index, xy, d, ang, f"{prefix}{layer}")
 
     def svg(self, xy, diameter, width, height, *, ids=None, dot_scale=1.0, title="lbganim stipple") -> str:
         from ..render import xml_text
@@ -124,6 +154,11 @@ class Style:
                 f"<title>{xml_text(title)}</title>\n" + defs +
                 f'<rect width="{width}" height="{height}" fill="white"/>\n<g fill="black">\n'
                 + body + "</g>\n</svg>\n")
+
+
+def _is_builtin(style) -> bool:
+    """Whether ``style`` names a built-in glyph (not a glyph file)."""
+    return str(style).strip() in S.BUILTIN
 
 
 def ink_of(diameter) -> np.ndarray:

@@ -30,6 +30,21 @@ def place(shape, xy, size, angle):
     return verts, cstart, dstart
 
 
+def place_family(shapes, index, xy, size, angle):
+    """:func:`place` with dot i drawn as ``shapes[index[i]]`` (the dots grouped by shape;
+    the raster adds ink, so their order does not matter)."""
+    index = np.asarray(index, np.int64)
+    parts = [place(shapes[k], xy[sel], size[sel], angle[sel])
+             for k in np.unique(index).tolist() for sel in [index == k]]
+    verts = np.concatenate([p[0] for p in parts])
+    vo = np.cumsum([0] + [len(p[0]) for p in parts])
+    co = np.cumsum([0] + [len(p[1]) - 1 for p in parts])
+    cstart = np.concatenate([p[1][:-1] + vo[j] for j, p in enumerate(parts)] + [[vo[-1]]])
+    dstart = np.concatenate([p[2][:-1] + co[j] for j, p in enumerate(parts)] + [[co[-1]]])
+    return (np.ascontiguousarray(verts), np.ascontiguousarray(cstart, np.int64),
+            np.ascontiguousarray(dstart, np.int64))
+
+
 def draw_polygons(verts, cstart, dstart, width, height) -> np.ndarray:
     """uint8 (height, width): the dots' polygons (output pixels) black on white."""
     h, w = int(height), int(width)

@@ -24,6 +24,8 @@ UNIT_AREA = math.pi / 4
 CAP_SEGMENTS = 10
 
 BUILTIN = ("square", "triangle", "star", "cross", "hexagon", "ring")
+#: the built-in ring's hole, in outer radii (where there is room, :mod:`.fit`)
+RING_HOLE = 0.45
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,7 @@ class Shape:
     name: str
     contours: tuple  # of float64 (K, 2)
     d: str  # SVG path data of the outline, unit coordinates
+    ratio: float = 0.0  # a dash's length over width (0: not a dash)
 
     @property
     def radius(self) -> float:
@@ -104,11 +107,17 @@ def builtin(name: str) -> Shape:
         c = [np.array([[b, -a], [b, -b], [a, -b], [a, b], [b, b], [b, a], [-b, a], [-b, b],
                        [-a, b], [-a, -b], [-b, -b], [-b, -a]], np.float64)]
     elif name == "ring":
-        outer = _regular(32, phase=0.0)
-        c = [outer, 0.45 * outer[::-1]]  # the hole (0.45 of the radius) wound the other way
+        return ring(RING_HOLE)
     else:
         raise LbganimError(f"unknown glyph {name!r} (choose from {', '.join(BUILTIN)})")
     return normalised(name, c)
+
+
+def ring(hole: float = RING_HOLE) -> Shape:
+    """A 32-gon with a hole of ``hole`` outer radii wound the other way (0: no hole)."""
+    outer = _regular(32, phase=0.0)
+    c = [outer, hole * outer[::-1]] if hole > 0 else [outer]
+    return normalised("ring", c)
 
 
 def dash(ratio: float) -> Shape:
@@ -135,7 +144,29 @@ def dash(ratio: float) -> Shape:
              f"L{f(-h)},{f(r)} A{f(r)},{f(r)} 0 0 1 {f(-h)},{f(-r)} Z")
     else:
         d = f"M{f(-r)},0 A{f(r)},{f(r)} 0 1 1 {f(r)},0 A{f(r)},{f(r)} 0 1 1 {f(-r)},0 Z"
-    return Shape("dash", (np.ascontiguousarray(poly),), d)
+    return Shape("dash", (np.ascontiguousarray(poly),), d, ratio)
+
+
+def _inside(pt, c) -> bool:
+    """Whether point ``pt`` is inside polygon ``c`` (crossing test)."""
+    x0, y0 = c[:, 0], c[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    px, py = pt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = ((y0 > py) != (y1 > py)) & (px < (x1 - x0) * (py - y0) / (y1 - y0) + x0)
+    return bool(np.count_nonzero(cross) % 2)
+
+
+def even_odd_wound(contours) -> list:
+    """The contours wound so that the non-zero rule fills what the even-odd rule does: a
+    contour inside an even number of the others one way, inside an odd number the other
+    (contours that do not cross each other)."""
+    out = []
+    for i, c in enumerate(contours):
+        depth = sum(_inside(c[0], o) for j, o in enumerate(contours) if j != i)
+        want = 1.0 if depth % 2 == 0 else -1.0
+        out.append(c if polygon_area(c) * want >= 0 else c[::-1])
+    return out
 
 
 def _z(p) -> complex:
@@ -189,8 +220,10 @@ def read_glyph(path) -> Shape:
             contours.append(c)
     if not contours:
         raise LbganimError(f"{what}: its path is not closed")
+    if str(shapes[0].values.get("fill-rule", "nonzero")).strip().lower() == "evenodd":
+        contours = even_odd_wound(contours)
     a = sum(polygon_area(c) for c in contours)
     span = max(np.ptp(np.vstack(contours), axis=0).max(), 1e-300)
     if not abs(a) > 1e-9 * span * span:
         raise LbganimError(f"{what}: its path has zero area")
-    return normalised(p.stem, contours)
+    return normalised(f"glyph:{p.stem}", contours)  # never the built-in ring's name

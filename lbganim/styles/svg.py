@@ -24,6 +24,23 @@ def uses(shape, xy, diameter, angle, ident: str) -> tuple[str, str]:
     return defs, "".join(rows)
 
 
+def uses_family(shapes, index, xy, diameter, angle, ident: str) -> tuple[str, str]:
+    """:func:`uses` with dot i drawn as ``shapes[index[i]]``: each shape used written
+    once (``IDENT-K``), in the dots' order."""
+    index = np.asarray(index, np.int64)
+    used = np.unique(index).tolist()
+    defs = "<defs>" + "".join(f'<path id="{ident}-{k}" d="{shapes[k].d}"/>' for k in used) + "</defs>\n"
+    deg = np.degrees(np.asarray(angle, np.float64)) % 360.0
+    turn = shapes[0].name != "ring"
+    rows = []
+    for (x, y), s, a, k in zip(np.asarray(xy).tolist(), np.asarray(diameter).tolist(), deg.tolist(),
+                               index.tolist()):
+        r = f" rotate({_f(a, 1)})" if turn and _f(a, 1) not in ("0", "360") else ""
+        rows.append(f'<use xlink:href="#{ident}-{k}" transform="translate({_f(x)} {_f(y)}){r} '
+                    f'scale({_f(s, 3)})"/>\n')
+    return defs, "".join(rows)
+
+
 def line_path(xy, diameter, tour) -> str:
     """The line: one filled path whose subpaths are the dots' bands (each of its ink)."""
     from .line import pieces
