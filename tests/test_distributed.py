@@ -142,6 +142,32 @@ def test_sequential_batch_equals_single_renders(inputs, reference, tmp_path):
     assert_render_equal(reference, out, pts / "b", "b", sum(SHOTS_B))
 
 
+def test_workers_line_style_equals_sequential(inputs, tmp_path):
+    """--style line: the sequential render starts a fresh line at each cut (the new shot's
+    dots have ids no earlier dot had), as each shot of a parallel render does, so the
+    lines are the same: every frame's SVG and PNG."""
+    from lbganim.render import svg
+    from lbganim.styles import Style
+
+    runs = {}
+    for how, extra in (("seq", []), ("par", ["--workers", "2"])):
+        out = tmp_path / how
+        assert main(["video", str(inputs[0]), "-o", f"{out}/svg/%06d.svg", "-o", f"{out}/png/%06d.png",
+                     "--points-dir", str(out / "pts"), "--style", "line", *FAST, *extra]) == 0
+        runs[how] = out
+    n = sum(SHOTS_A)
+    assert_same_points(runs["seq"] / "pts", runs["par"] / "pts", n)
+    assert_same_files(runs["seq"] / "svg", runs["par"] / "svg", n)
+    assert_same_files(runs["seq"] / "png", runs["par"] / "png", n)
+    # the frame after a cut is the line drawn from nothing; the frame after it is repaired
+    k = SHOTS_A[0]
+    for f, fresh in ((k, True), (k + 1, False)):
+        p = load_points(runs["seq"] / "pts" / f"frame_{f:06d}.npz")
+        body = svg(p["xy"], p["diameter"], W, H, style=Style("line"), ids=p["id"], title=f"lbganim frame {f}")
+        line = re.search(r'<path fill-rule="nonzero" d="[^"]+"/>', body).group(0)
+        assert (line in (runs["seq"] / "svg" / f"{f:06d}.svg").read_text()) == fresh
+
+
 def _worker_settings():
     import signal
 
