@@ -92,6 +92,8 @@ def bench_colour(size: int = 512, dot: float = 2.5):
     img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
     res, wall, cpu = _timed(C.stipple_colour, img, C.ColourParams(colors="cmyk"), StippleParams(size=dot))
     q = C.quality(img, res)
+    q["photo_linear"] = C.photo_error(img, res)
+    q["photo_code"] = C.photo_error(img, res, code_values=True)
     return dict(name=name, wall=wall, cpu=cpu, **q)
 
 
@@ -139,7 +141,9 @@ def run(quick: bool = False) -> None:
     c = bench_colour(256 if quick else 512)
     print(f"colour CMYK stipple of {c['name']}: {c['wall']:.1f} s wall / {c['cpu']:.1f} s cpu, dots per ink "
           f"{c['dots']}, tone error per ink {[round(t, 4) for t in c['tone_error']]}, "
-          f"mean CIEDE2000 {c['ciede2000']:.2f} (blur sigma {c['sigma']:.2f} px)")
+          f"mean CIEDE2000 {c['ciede2000']:.2f} (blur sigma {c['sigma']:.2f} px); blurred by 1 % of the "
+          f"side: {c['photo_linear']:.2f} in linear light (the metric), {c['photo_code']:.2f} on sRGB code "
+          f"values (not the metric)")
     v = bench_colour_video(frames=6 if quick else 12)
     print(f"colour CMYK video {v['size'][0]}x{v['size'][1]}, {v['frames']} frames (frame 0 included), "
           f"{v['dots']} dots per frame: {v['frames'] / v['wall']:.2f} frames/s wall, "

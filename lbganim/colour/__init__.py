@@ -10,7 +10,7 @@ from .separation import (  # noqa: F401
     separate_cmyk, separate, PaletteTable, coverages, ink_darkness, compensate, reflectance,
     GAMUT_WARN, gamut_error, gamut_warning, _rgb)
 from .still import (  # noqa: F401
-    dot_coverage, render, ColourResult, ink_params, stipple_colour, relax_classes, quality,
+    dot_coverage, render, ColourResult, ink_params, stipple_colour, relax_classes, quality, blur_sigma, photo_error,
     svg, save_points, split_points)
 from .video import (  # noqa: F401
     _Layer, InkDots, ColourAnimator)

@@ -163,6 +163,38 @@ def quality(image, result: ColourResult, *, sigma_spacings: float = 2.0) -> dict
                 sigma_ink=sig_ink, dots=[len(r) for r in result.layers])
 
 
+def blur_sigma(height, width) -> float:
+    """The colour metric's blur: 1 % of the shorter side, at least 2 px."""
+    return max(0.01 * min(height, width), 2.0)
+
+
+def photo_error(image, result: ColourResult, *, code_values: bool = False) -> float:
+    """Mean CIEDE2000 between a picture and its colour stipple, both blurred with a
+    Gaussian of :func:`blur_sigma` (docs/plotters-colour.md, "How colour is measured").
+
+    The blur averages in linear light, as ink dots seen from afar do: that is the
+    contract. ``code_values``: blur the sRGB code values instead, for comparison only;
+    it cannot score a stipple that is right in light well (a flat grey v is covered
+    1 - lin(v) by the dots, a code-value blur wants 1 - v).
+    """
+    import cv2
+
+    rgb = to_rgb(image)
+    cov = np.stack([dot_coverage(r) for r in result.layers])
+    out = reflectance(cov, result.inks)  # linear light
+    sig = blur_sigma(*rgb.shape[:2])
+
+    def blur(x):
+        return cv2.GaussianBlur(np.asarray(x, np.float32), (0, 0), sig).astype(np.float64)
+
+    if code_values:
+        a = srgb_to_linear(np.clip(blur(rgb), 0.0, 1.0))
+        b = srgb_to_linear(np.clip(blur(linear_to_srgb(out)), 0.0, 1.0))
+    else:
+        a, b = blur(srgb_to_linear(rgb)), blur(out)
+    return float(ciede2000(lab(a), lab(b)).mean())
+
+
 # -- output -----------------------------------------------------------------------------
 def svg(result: ColourResult, *, dot_scale=1.0, title="lbganim colour stipple", style=None) -> str:
     """SVG text: one Inkscape layer per ink, one filled circle per dot, in pixel units.
