@@ -226,8 +226,8 @@ class RenderParams(ParamGroup):
     stroke_orientation: str = option("structure", help="direction of dashes and glyphs: structure "
                                      "(along the contours of the darkness), cell (the dot's Voronoi "
                                      "cell's long axis), random (fixed per dot), or an angle in degrees")
-    dash_ratio: float = option(3.0, lo=1.0, hi=20.0, help="length / width of a dash (1: a round dot; "
-                                                           "shorter dashes keep the tone of dark pictures better)")
+    dash_ratio: float = option(3.0, lo=1.0, hi=20.0, help="length / width of a dash where there is room (1: a "
+                                                           "round dot); in dark tone dashes are shorter, to fit their cells")
 
     def _check_together(self):
         if self.style != "dots" or self.stroke_orientation != "structure":
