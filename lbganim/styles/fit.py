@@ -34,13 +34,14 @@ DASH_REACH = 1.3
 
 def cell_stats(xy, width, height) -> np.ndarray:
     """float64 (N, N_STATS): the Voronoi cells of the dots alone (uniform density) in a
-    ``width`` x ``height`` frame (:mod:`lbganim.kernels.voronoi`'s columns)."""
+    ``width`` x ``height`` frame (:mod:`lbganim.kernels.voronoi`'s columns), one row per
+    dot (a dot outside the frame gets the cell of its nearest place inside)."""
     from ..params import StippleParams
     from ..stipple import Stippler
 
-    st = Stippler(np.ones((max(int(round(height)), 1), max(int(round(width)), 1)), np.float32),
-                  StippleParams(supersampling=1))
-    st.set_points(np.asarray(xy, np.float64).reshape(-1, 2))
+    h, w = max(int(round(height)), 1), max(int(round(width)), 1)
+    st = Stippler(np.ones((h, w), np.float32), StippleParams(supersampling=1))
+    st.set_points(np.clip(np.asarray(xy, np.float64).reshape(-1, 2), 0.0, [w, h]))
     return st.compute_stats()
 
 

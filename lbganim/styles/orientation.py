@@ -111,17 +111,14 @@ def structure_tensor(xy, diameter, width, height):
 def cell_moments(xy, width, height):
     """(Ixx, Ixy, Iyy) float64 (N,): each dot's Voronoi cell's central second moments
     (uniform density: the cell's geometry alone)."""
-    from ..params import StippleParams
-    from ..stipple import Stippler
     from ..kernels import voronoi as V
+    from .fit import cell_stats
 
     n = len(xy)
     if n == 0:
         z = np.zeros(0)
         return z, z, z
-    st = Stippler(np.ones((int(height), int(width)), np.float32), StippleParams(supersampling=1))
-    st.set_points(np.asarray(xy, np.float64))
-    stats = st.compute_stats()
+    stats = cell_stats(xy, width, height)
     return stats[:, V.IXX].copy(), stats[:, V.IXY].copy(), stats[:, V.IYY].copy()
 
 
