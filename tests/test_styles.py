@@ -511,3 +511,17 @@ def test_glyph_with_a_hole(tmp_path, rule):
     xy, d, sz = _grid_dots(3)
     pl = plot([PenLayer(xy, d)], sz, sz, PlotterParams(pen_width=0.3), style=st)
     assert pl.strokes == pl.svg.count("<path ") > len(xy)
+
+
+@pytest.mark.parametrize("name", ["dashes", "ring"])
+def test_fitted_shapes_of_dots_outside_the_frame_or_on_each_other(name):
+    """Every dot gets its own fitted shape (one per dot, its ink), wherever it is."""
+    xy = np.array([[-3.0, 5.0], [10.0, 10.0], [10.0, 10.0], [45.0, 41.0], [20.0, 30.0], [5.0, 5.0]])
+    d = np.full(6, 3.0)
+    st = Style(name, "cell")
+    ang, shapes, index = st.geometry(xy, d, 40, 40)
+    assert len(ang) == len(index) == 6
+    verts, cstart, dstart = st.polygons(xy, d, 40, 40)
+    assert len(dstart) == 7
+    area = sum(S.polygon_area(verts[cstart[c]:cstart[c + 1]]) for c in range(len(cstart) - 1))
+    assert abs(area) == pytest.approx(6 * math.pi / 4 * 9.0, rel=1e-9)
