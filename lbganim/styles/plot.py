@@ -76,9 +76,21 @@ def _crosses(p, q, a, b) -> bool:
     return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
 
 
-def hatch_strokes(shape, cx, cy, size, angle, pen) -> list:
+def hatch_strokes(shape, cx, cy, size, angle, pen, cache=None) -> list:
     """Polylines (mm) filling a glyph of several contours (holes, islands) of diameter
-    ``size``: the fill by the non-zero rule, hatched along the glyph's x axis."""
+    ``size``: the fill by the non-zero rule, hatched along the glyph's x axis. ``cache``
+    (a dict) keeps the unturned polylines of each (shape, size) for the next dot."""
+    key = (id(shape), float(size), float(pen))
+    polys = None if cache is None else cache.get(key)
+    if polys is None:
+        polys = _hatch(shape, size, pen)
+        if cache is not None:
+            cache[key] = polys
+    co, si = math.cos(angle), math.sin(angle)
+    return [np.column_stack([cx + co * p[:, 0] - si * p[:, 1], cy + si * p[:, 0] + co * p[:, 1]]) for p in polys]
+
+
+def _hatch(shape, size, pen) -> list:
     cs = [np.asarray(c, np.float64) * size for c in shape.contours]
     a = np.vstack(cs)
     b = np.vstack([np.roll(c, -1, axis=0) for c in cs])
@@ -126,8 +138,7 @@ def hatch_strokes(shape, cx, cy, size, angle, pen) -> list:
                 cur += [best[2], best[3]]
                 r += 1
             polys.append(np.asarray(cur))
-    co, si = math.cos(angle), math.sin(angle)
-    return [np.column_stack([cx + co * p[:, 0] - si * p[:, 1], cy + si * p[:, 0] + co * p[:, 1]]) for p in polys]
+    return polys
 
 
 def _holed(shape) -> bool:
@@ -152,9 +163,10 @@ def strokes(style, xy_mm, d_mm, angles, pen, shapes=None, index=None) -> list:
             w = math.sqrt(UNIT_AREA / (ratio - 1.0 + math.pi / 4)) * d
             out.append(dash_stroke(x, y, ratio * w, w, a, pen))
         return out
+    cache = {}  # the dots of one size share their hatching (the constant size model: all)
     for (x, y), d, a, k in zip(xy_mm.tolist(), d_mm.tolist(), angles.tolist(), index.tolist()):
         if _holed(shapes[k]):
-            out.extend(hatch_strokes(shapes[k], x, y, d, a, pen))
+            out.extend(hatch_strokes(shapes[k], x, y, d, a, pen, cache))
         else:
             out.append(glyph_stroke(shapes[k], x, y, d, a, pen))
     return out
