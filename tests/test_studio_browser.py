@@ -67,7 +67,8 @@ def page(browser, server):
 
 
 def _dark_pixels(pg) -> int:
-    return pg.evaluate("""() => { const c = document.getElementById('canvas');
+    return pg.evaluate("""async () => { await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+        const c = document.getElementById('canvas');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
         for (let i = 0; i < d.length; i += 4) if (d[i] < 128) n++; return n; }""")
 

@@ -93,7 +93,19 @@ def front_end():
 
     from .image import write_outputs
 
-    return SimpleNamespace(check_video=check_video, write_outputs=write_outputs)
+    return SimpleNamespace(check_video=check_video, write_outputs=write_outputs,
+                           write_colour_outputs=write_colour_outputs)
+
+
+def write_colour_outputs(res, outputs, rp, source="", *, plotter=None, quiet=True):
+    """``lbganim image --colors``'s writers for a colour result (every ink's layer)."""
+    from types import SimpleNamespace
+
+    from ..plotter import PlotterParams
+    from .image import _write_colour
+
+    args = SimpleNamespace(output=list(outputs), input=source, quiet=quiet)
+    _write_colour(args, res, rp, plotter if plotter is not None else PlotterParams())
 
 
 def check_video(argv: list[str]):

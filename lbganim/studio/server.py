@@ -138,16 +138,22 @@ class Studio:
                 if not p.exists():
                     return p
 
-    def add_input(self, path: Path, name: str) -> dict:
-        """Check an input (a picture or a clip) with the readers the commands use."""
+    def add_input(self, path: Path, name: str, use: str = "input") -> dict:
+        """Check an input (a picture or a clip; ``use="map"``: a size map, a picture) with
+        the readers the commands use."""
         from ..io.frames import GIF_EXTENSIONS, VIDEO_EXTENSIONS
 
         ext = Path(name).suffix.lower()
-        if ext in VIDEO_EXTENSIONS or ext in GIF_EXTENSIONS:
+        if use == "map":
+            if ext in VIDEO_EXTENSIONS or ext in GIF_EXTENSIONS:
+                raise LbganimError(f"{name}: a size map is a picture, not a clip")
+            info = probe_picture(path, self.max_pixels)
+            info.update(kind="map")
+        elif ext in VIDEO_EXTENSIONS or ext in GIF_EXTENSIONS:
             info = probe_video(path)
         else:
             info = probe_picture(path, self.max_pixels)
-        info.update(id=secrets.token_hex(8), name=name, path=str(path))
+        info.update(id=secrets.token_hex(8), name=name, path=str(path), use=use)
         self.inputs[info["id"]] = info
         return {k: v for k, v in info.items() if k != "path"}
 
@@ -234,6 +240,9 @@ def create_app(studio: Studio, *, hosts, port: int = 0, any_ip: bool = False):
 
     async def upload(request):
         name = request.query_params.get("name") or "upload"
+        use = request.query_params.get("use") or "input"
+        if use not in ("input", "map"):
+            return JSONResponse({"error": f"unknown upload use {use!r}"}, 400)
         size = request.headers.get("content-length")
         if size is not None and size.isdigit() and int(size) > studio.max_upload:
             return JSONResponse({"error": f"{name} is {int(size) / 2**20:.1f} MiB: the studio takes "
@@ -250,7 +259,7 @@ def create_app(studio: Studio, *, hosts, port: int = 0, any_ip: bool = False):
                     f.write(chunk)
             if total == 0:
                 raise LbganimError(f"{name} is empty")
-            info = await asyncio.to_thread(studio.add_input, path, name)
+            info = await asyncio.to_thread(studio.add_input, path, name, use)
         except LbganimError as e:
             path.unlink(missing_ok=True)
             return JSONResponse({"error": str(e)}, 413 if "limit" in str(e) else 400)

@@ -101,6 +101,8 @@ class Session:
             await self.open(msg)
         elif op == "set":
             await self.set_value(msg["key"], msg.get("value"))
+        elif op == "size_map":
+            await self.use_size_map(str(msg.get("file")))
         elif op == "export":
             await self.export(msg["what"])
         elif op == "frame":
@@ -121,13 +123,16 @@ class Session:
     def built(self, values=None) -> dict[str, P.ParamGroup]:
         return table.build(self.values if values is None else values)
 
-    async def set_value(self, key: str, value):
-        section, _, name = str(key).partition(".")
-        v = table.parse(section, name, value)
+    async def set_value(self, key: str, value, *more):
+        """Set ``key`` (and the ``(key, value)`` pairs of ``more``) to a value from the
+        page, checked as the command checks it; a change restarts the run warm."""
         values = {s: dict(d) for s, d in self.values.items()}
-        values.setdefault(section, {})[name] = v
-        if v is None:
-            values[section].pop(name)
+        for k, val in ((key, value),) + more:
+            section, _, name = str(k).partition(".")
+            v = table.parse(section, name, val)
+            values.setdefault(section, {})[name] = v
+            if v is None:
+                values[section].pop(name)
         try:
             built = self.built(values)
         except LbganimError as e:
@@ -141,8 +146,18 @@ class Session:
         self.send({"type": "ok", "key": key})
         if self.input is None:
             return
-        if built["density"] != old["density"] or built["stipple"] != old["stipple"]:
+        if built["density"] != old["density"] or built["stipple"] != old["stipple"] \
+                or built["colour"] != old["colour"]:
             await self.restart(warm=True)
+
+    async def use_size_map(self, file_id: str):
+        """An uploaded picture as the size map (the 'map' size model)."""
+        info = self.studio.inputs.get(file_id)
+        if info is None or info.get("use") != "map":
+            raise LbganimError("unknown size map: choose it again")
+        await self.set_value("stipple.size_map", info["path"], ("stipple.size_model", "map"))
+        self.send({"type": "size_map", "name": info["name"], "width": info["width"],
+                   "height": info["height"]})
 
     # -- inputs -------------------------------------------------------------------
     async def open(self, msg):
@@ -150,7 +165,7 @@ class Session:
             info = await asyncio.to_thread(self.studio.sample)
         else:
             info = self.studio.inputs.get(str(msg.get("file")))
-            if info is None:
+            if info is None or info.get("use") == "map":
                 raise LbganimError("unknown file: open it again")
         self.input = info
         self.frame = 0
@@ -160,20 +175,25 @@ class Session:
 
     async def _picture(self) -> E.Picture:
         b = self.built()
-        if b["colour"].is_colour:
-            raise LbganimError("the live view draws black ink only: colour inks are for "
-                               "lbganim image / video (set colour.colors back to black)")
+        cp = b["colour"] if b["colour"].is_colour else None
         if self.input["kind"] == "image":
-            return await asyncio.to_thread(E.read_picture, self.input["path"], b["density"], b["stipple"])
+            return await asyncio.to_thread(E.read_picture, self.input["path"], b["density"], b["stipple"], cp)
         return await asyncio.to_thread(frame_picture, self.input["path"], self.frame, b["density"],
-                                       b["stipple"])
+                                       b["stipple"], cp)
+
+    def _fresh(self, pic, b) -> bool:
+        """Whether ``pic`` is the current input's darkness under the values ``b``."""
+        cp = b["colour"] if b["colour"].is_colour else None
+        return pic is not None and pic.dp == b["density"] and pic.path == self._pic_key() and pic.cp == cp
 
     async def restart(self, *, warm: bool):
         b = self.built()
         pic = self.pic
-        if pic is None or not warm or pic.dp != b["density"] or pic.path != self._pic_key():
+        if not warm or not self._fresh(pic, b):
             pic = await self._picture()
             pic.path = self._pic_key()
+            self.send({"type": "inks", "names": pic.names or ["black"],
+                       "colours": pic.colours or ["#000000"]})
         self.pic = pic
         self.engine.start(pic, b["stipple"], warm=warm and self.engine.current is not None)
 
@@ -199,7 +219,8 @@ class Session:
             write_text(out, table.to_toml(b, sections, header=f"lbganim studio {self.input['name']}"))
         else:
             res = await asyncio.to_thread(self._exact, b)
-            write_outputs = self.studio.commands.write_outputs
+            c = self.studio.commands
+            write_outputs = c.write_colour_outputs if hasattr(res, "layers") else c.write_outputs
             pp = b["plotter"].replace(plotter=(what == "plotter"))
             await asyncio.to_thread(write_outputs, res, [str(out)], b["render"], self.input["name"],
                                     plotter=pp)
@@ -217,22 +238,30 @@ class Session:
         res = await asyncio.to_thread(self._exact, b)
         pp = b["plotter"].replace(plotter=True)
         ds = b["render"].dot_scale
-        pl = await asyncio.to_thread(plot, [PenLayer(res.xy, res.diameter)], res.width, res.height,
-                                     pp, dot_scale=ds)
-        order = pl.orders[0]
-        xy = pl.layout.to_mm(np.asarray(res.xy, np.float64))[order]
-        d = np.asarray(res.diameter)[order] * pl.layout.scale * ds
+        layers = E.result_layers(res)
+        colours = list(getattr(res, "colours", ["#000000"]))
+        names = list(getattr(res, "names", ["black"]))
+        pens = [PenLayer(r.xy, r.diameter, c, n) for r, c, n in zip(layers, colours, names)] \
+            if hasattr(res, "layers") else [PenLayer(res.xy, res.diameter)]
+        pl = await asyncio.to_thread(plot, pens, layers[0].width, layers[0].height, pp, dot_scale=ds)
+        pens_out = []
+        for r, order, c in zip(layers, pl.orders, colours):
+            xy = pl.layout.to_mm(np.asarray(r.xy, np.float64))[order]
+            d = np.asarray(r.diameter)[order] * pl.layout.scale * ds
+            pens_out.append({"colour": c, "xy": np.round(xy, 2).ravel().tolist(),
+                             "d": np.round(d, 3).tolist()})
         self.send({"type": "plotter", "page": [pl.layout.page_w, pl.layout.page_h],
-                   "margin": pp.margin, "pen": pp.pen_width, "summary": pl.summary(),
-                   "xy": np.round(xy, 2).ravel().tolist(), "d": np.round(d, 3).tolist()})
+                   "margin": pp.margin, "pen": pp.pen_width, "summary": pl.summary(), "pens": pens_out})
 
     def _exact(self, b):
         """The command's points for the current values (the last cold run if it is theirs)."""
         ex = self.engine.exact
-        if ex is not None and ex[0] == b["stipple"] and ex[1] == b["density"] and ex[2] == self._pic_key():
+        cp = b["colour"] if b["colour"].is_colour else None
+        if ex is not None and ex[0] == b["stipple"] and ex[1] == b["density"] and ex[2] == self._pic_key() \
+                and ex[4] == cp:
             return ex[3]
         pic = self.pic
-        if pic is None or pic.dp != b["density"] or pic.path != self._pic_key():
+        if not self._fresh(pic, b):
             raise LbganimError("the picture is still opening: try again")
         return E.exact_result(pic, b["stipple"])
 
@@ -302,8 +331,10 @@ class Session:
             if not p.exists():
                 break
             d = load_points(p)
+            ink = d.get("ink")
             self._put(E.encode(E.PREVIEW, self.engine.generation, 0, d["xy"], d["diameter"], 0.0,
-                               int(d["width"]), int(d["height"]), frame=k))
+                               int(d["width"]), int(d["height"]), frame=k, ink=ink,
+                               inks=len(d["inks"]) if ink is not None else 0))
         self.send({"type": "preview", "state": "done", "frames": n, "fps": fps})
 
 
@@ -313,7 +344,7 @@ def safe_stem(stem: str) -> str:
     return safe_name(stem)
 
 
-def frame_picture(path, index: int, dp: P.DensityParams, sp: P.StippleParams) -> E.Picture:
+def frame_picture(path, index: int, dp: P.DensityParams, sp: P.StippleParams, cp=None) -> E.Picture:
     """Frame ``index`` of a clip as the video command reads it (its frame source and
     frame density), ready for the still engine: the first frame of a render started
     there."""
@@ -328,6 +359,10 @@ def frame_picture(path, index: int, dp: P.DensityParams, sp: P.StippleParams) ->
         src.close()
     if got is None:
         raise LbganimError(f"frame {index} cannot be read from the clip")
+    if cp is not None:
+        from ..io.image import to_rgb
+
+        return E.colour_picture(str(path), to_rgb(got[1]), dp, sp, cp)
     rho, grey = D.frame_density(got[1], dp)
     check_dots(sp, rho.shape[1], rho.shape[0], float(np.sum(rho, dtype=np.float64)), what=f"frame {index}")
     return E.Picture(str(path), grey, rho, dp)

@@ -8,7 +8,10 @@ const ctx = canvas.getContext("2d");
 // what the page measured, for people and for the browser test
 const studio = window.studio = {
   updates: 0, lastGen: -1, dots: 0, iteration: 0, exact: false, files: {}, errors: {},
-  opened: null, previewFrames: [], previewPlayed: 0, log: [],
+  opened: null, previewFrames: [], previewPlayed: 0, log: [], drawn: 0, drawMs: 0,
+  inks: [{ name: "black", colour: "#000000" }], hidden: new Set(), sizeMap: null,
+  // every update received: [ms since the page's start, dots, kind, generation, drawn later?]
+  trace: [],
   timing: { firstUpdate: null, updatesPerSecond: null, changeLatency: null },
 };
 let tOpen = null, tChange = null, runStart = null, runCount = 0, lastLive = null, dotScale = 1.0;
@@ -34,34 +37,99 @@ function connect() {
 }
 function request(msg) { ws.send(JSON.stringify(msg)); }
 
-const HEADER = 36;
+const HEADER = 40;
 function decode(buf) {
   const v = new DataView(buf);
-  const n = v.getUint32(16, true);
+  const n = v.getUint32(16, true), inks = v.getUint32(36, true);
   return {
     kind: v.getUint32(4, true), gen: v.getUint32(8, true), iteration: v.getUint32(12, true), n,
     error: v.getFloat32(20, true), width: v.getUint32(24, true), height: v.getUint32(28, true),
-    frame: v.getUint32(32, true),
+    frame: v.getUint32(32, true), inks,
     xy: new Float32Array(buf, HEADER, 2 * n), d: new Float32Array(buf, HEADER + 8 * n, n),
+    ink: inks ? new Uint8Array(buf, HEADER + 12 * n, n) : null,
   };
 }
 
+// The dots are drawn into pixels directly (no canvas path of 20k arcs): each ink's coverage
+// (the share of a pixel under its dots, overlaps counted once, edges anti-aliased), then the
+// inks multiplied on white paper as filters, as the exports draw them.
+let cov = [], image = null;
+function rgbOf(hex) { const v = parseInt(hex.slice(1), 16); return [(v >> 16) & 255, (v >> 8) & 255, v & 255]; }
+
 function draw(u) {
-  if (canvas.width !== u.width || canvas.height !== u.height) {
-    canvas.width = u.width; canvas.height = u.height;
+  const w = u.width, h = u.height;
+  if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+  if (!image || image.width !== w || image.height !== h) { image = ctx.createImageData(w, h); cov = []; }
+  const layers = Math.max(u.inks, 1);
+  for (let k = 0; k < layers; k++) {
+    if (!cov[k]) cov[k] = new Float32Array(w * h); else cov[k].fill(0);
   }
-  ctx.fillStyle = "#fff";
-  ctx.fillRect(0, 0, u.width, u.height);
-  ctx.fillStyle = "#000";
-  ctx.beginPath();
-  const xy = u.xy, d = u.d;
+  const xy = u.xy, d = u.d, ink = u.ink, hidden = studio.hidden;
   for (let i = 0; i < u.n; i++) {
-    const r = 0.5 * d[i] * dotScale, x = xy[2 * i], y = xy[2 * i + 1];
-    ctx.moveTo(x + r, y);
-    ctx.arc(x, y, r, 0, 6.283185307179586);
+    const k = ink ? ink[i] : 0;
+    if (hidden.has(k)) continue;
+    const c = cov[k], r = 0.5 * d[i] * dotScale, x = xy[2 * i], y = xy[2 * i + 1];
+    const x0 = Math.max(0, Math.floor(x - r - 0.5)), x1 = Math.min(w - 1, Math.ceil(x + r + 0.5));
+    const y0 = Math.max(0, Math.floor(y - r - 0.5)), y1 = Math.min(h - 1, Math.ceil(y + r + 0.5));
+    for (let py = y0; py <= y1; py++) {
+      const dy = py + 0.5 - y, row = py * w;
+      for (let px = x0; px <= x1; px++) {
+        const dx = px + 0.5 - x, a = r + 0.5 - Math.sqrt(dx * dx + dy * dy);
+        if (a > 0) { const j = row + px, q = a < 1 ? a : 1; if (q > c[j]) c[j] = q; }
+      }
+    }
   }
-  ctx.fill();
+  const px = image.data, n = w * h;
+  if (layers === 1 && !u.inks) {
+    const c = cov[0];
+    for (let j = 0, o = 0; j < n; j++, o += 4) {
+      const g = 255 - 255 * c[j]; px[o] = px[o + 1] = px[o + 2] = g; px[o + 3] = 255;
+    }
+  } else {
+    const f = studio.inks.map((i) => rgbOf(i.colour).map((v) => 1 - v / 255));
+    for (let j = 0, o = 0; j < n; j++, o += 4) {
+      let r = 255, g = 255, b = 255;
+      for (let k = 0; k < layers; k++) {
+        const a = cov[k][j];
+        if (a > 0 && f[k]) { r *= 1 - a * f[k][0]; g *= 1 - a * f[k][1]; b *= 1 - a * f[k][2]; }
+      }
+      px[o] = r; px[o + 1] = g; px[o + 2] = b; px[o + 3] = 255;
+    }
+  }
+  ctx.putImageData(image, 0, 0);
   $("hint").hidden = true;
+}
+
+// the latest update is drawn at the next animation frame; one that a newer one replaced
+// before it was drawn is dropped
+let latest = null, shown = null;
+function frame() {
+  requestAnimationFrame(frame);
+  if (!latest || latest === shown) return;
+  shown = latest;
+  const t0 = performance.now();
+  draw(shown);
+  studio.drawMs = performance.now() - t0;  // the canvas's cost of the last update
+  studio.drawn += 1;
+  shown.traced[4] = 1;
+}
+requestAnimationFrame(frame);
+function redraw() { shown = null; if (lastPlot) drawPlot(lastPlot); }
+
+// one checkbox per ink layer: a hidden ink is left out of the canvas and the plotter preview
+function showInks(names, colours) {
+  studio.inks = names.map((name, k) => ({ name, colour: colours[k] }));
+  studio.hidden = new Set();
+  const box = $("layers");
+  box.hidden = names.length < 2;
+  box.replaceChildren(...studio.inks.map((ink, k) => {
+    const lab = document.createElement("label");
+    const cb = document.createElement("input"); cb.type = "checkbox"; cb.checked = true; cb.name = `ink-${ink.name}`;
+    cb.onchange = () => { if (cb.checked) studio.hidden.delete(k); else studio.hidden.add(k); redraw(); };
+    const sw = document.createElement("span"); sw.className = "swatch"; sw.style.background = ink.colour;
+    lab.append(cb, sw, ink.name);
+    return lab;
+  }));
 }
 
 function onPoints(buf) {
@@ -84,15 +152,15 @@ function onPoints(buf) {
     }
   }
   studio.updates += 1;
+  u.traced = [now, u.n, u.kind, u.gen, 0];
+  studio.trace.push(u.traced);
   if (u.kind === 1) { runCount += 1; lastLive = now; }
   if (u.kind === 2 && runCount > 2 && lastLive > runStart) {
     // the live updates of this run (a warm run's; the cold run after it is not streamed)
     studio.timing.updatesPerSecond = (runCount - 1) / ((lastLive - runStart) / 1000);
     log(`${studio.timing.updatesPerSecond.toFixed(1)} live updates/s, ending at ${u.n} dots`);
   }
-  const t0 = performance.now();
-  draw(u);
-  studio.drawMs = performance.now() - t0;  // the canvas's cost of the last update
+  latest = u;
   studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
   $("iteration").textContent = u.iteration;
   $("dots").textContent = u.n;
@@ -122,6 +190,15 @@ function onJson(m) {
     if (m.state === "done") play(m.fps);
   } else if (m.type === "render") {
     $("renderstate").textContent = "render: running"; pollRender();
+  } else if (m.type === "inks") {
+    showInks(m.names, m.colours);
+  } else if (m.type === "size_map") {
+    studio.sizeMap = m;
+    const f = document.querySelector('[name="stipple.size_map"]'), sel = document.querySelector('[name="stipple.size_model"]');
+    if (f) f.value = m.name;
+    if (sel) sel.value = "map";
+    fieldError("stipple.size_map", "");
+    say(`size map: ${m.name} (${m.width}×${m.height})`);
   } else if (m.type === "plotter") {
     drawPlot(m);
   } else if (m.type === "done") {
@@ -130,12 +207,16 @@ function onJson(m) {
 }
 
 // -- opening -------------------------------------------------------------------------
-async function upload(file) {
+async function upload(file, use = "input") {
   say(`reading ${file.name}…`);
-  const r = await fetch(url(`/api/upload?name=${encodeURIComponent(file.name)}`), { method: "POST", body: file });
+  const r = await fetch(url(`/api/upload?name=${encodeURIComponent(file.name)}&use=${use}`), { method: "POST", body: file });
   const info = await r.json();
-  if (!r.ok) { say(info.error); studio.errors.upload = info.error; return; }
-  open({ file: info.id });
+  if (!r.ok) {
+    if (use === "map") fieldError("stipple.size_map", info.error); else say(info.error);
+    studio.errors[use === "map" ? "stipple.size_map" : "upload"] = info.error; return;
+  }
+  if (use === "map") { if (studio.opened) tChange = performance.now(); request({ op: "size_map", file: info.id }); }
+  else open({ file: info.id });
 }
 function open(what) {
   tOpen = performance.now();
@@ -198,6 +279,16 @@ async function buildPanel() {
       const help = document.createElement("div"); help.className = "help"; help.textContent = p.help;
       const err = document.createElement("div"); err.className = "err";
       div.append(lab, err, help);
+      if (p.key === "stipple.size_map") {
+        // a picture from this computer as the size map: the same upload path and limits
+        const lab2 = document.createElement("label"); lab2.className = "button"; lab2.textContent = "choose a picture…";
+        const fi = document.createElement("input"); fi.type = "file"; fi.accept = "image/*,.tif,.tiff"; fi.hidden = true; fi.id = "sizemap";
+        fi.onchange = () => fi.files[0] && upload(fi.files[0], "map");
+        lab2.append(fi); div.append(lab2);
+        div.ondragover = (e) => { e.preventDefault(); div.classList.add("over"); };
+        div.ondragleave = () => div.classList.remove("over");
+        div.ondrop = (e) => { e.preventDefault(); e.stopPropagation(); div.classList.remove("over"); if (e.dataTransfer.files[0]) upload(e.dataTransfer.files[0], "map"); };
+      }
       if (p.key === "stipple.focus") {
         const b = document.createElement("button"); b.textContent = "pick on the picture";
         b.onclick = () => { picking = p; say("click the picture to place the focus point"); };
@@ -225,7 +316,9 @@ for (const b of document.querySelectorAll("[data-export]")) b.onclick = () => re
 
 // -- plotter page preview: page, margins, pen-up travel (faint), the dots, the time ---
 $("plotbtn").onclick = () => request({ op: "plotter" });
+let lastPlot = null;
 function drawPlot(m) {
+  lastPlot = m;
   const c = $("plot"), g = c.getContext("2d");
   const [pw, ph] = m.page, s = Math.min(560 / pw, 560 / ph);
   c.width = Math.round(pw * s); c.height = Math.round(ph * s);
@@ -233,16 +326,21 @@ function drawPlot(m) {
   g.strokeStyle = "#aaa"; g.setLineDash([4, 4]);
   g.strokeRect(m.margin * s, m.margin * s, (pw - 2 * m.margin) * s, (ph - 2 * m.margin) * s);
   g.setLineDash([]);
-  const xy = m.xy, n = m.d.length;
-  g.strokeStyle = "rgba(30, 110, 230, 0.25)"; g.lineWidth = 0.5; g.beginPath();
-  for (let i = 0; i < n; i++) (i ? g.lineTo : g.moveTo).call(g, xy[2 * i] * s, xy[2 * i + 1] * s);
-  g.stroke();
-  g.fillStyle = "#000"; g.beginPath();
-  for (let i = 0; i < n; i++) {
-    const r = Math.max(0.5 * m.d[i] * s, 0.3), x = xy[2 * i] * s, y = xy[2 * i + 1] * s;
-    g.moveTo(x + r, y); g.arc(x, y, r, 0, 6.283185307179586);
-  }
-  g.fill();
+  g.globalCompositeOperation = "multiply";
+  m.pens.forEach((pen, k) => {
+    if (m.pens.length > 1 && studio.hidden.has(k)) return;
+    const xy = pen.xy, n = pen.d.length;
+    g.strokeStyle = "rgba(30, 110, 230, 0.25)"; g.lineWidth = 0.5; g.beginPath();
+    for (let i = 0; i < n; i++) (i ? g.lineTo : g.moveTo).call(g, xy[2 * i] * s, xy[2 * i + 1] * s);
+    g.stroke();
+    g.fillStyle = pen.colour; g.beginPath();
+    for (let i = 0; i < n; i++) {
+      const r = Math.max(0.5 * pen.d[i] * s, 0.3), x = xy[2 * i] * s, y = xy[2 * i + 1] * s;
+      g.moveTo(x + r, y); g.arc(x, y, r, 0, 6.283185307179586);
+    }
+    g.fill();
+  });
+  g.globalCompositeOperation = "source-over";
   $("plotsummary").textContent = m.summary;
   studio.plot = m.summary;
 }
