@@ -164,3 +164,91 @@ def test_clip_scrub_preview_render_cancel(page, server, tmp_path):
     page.click("#cancel")
     page.wait_for_function("window.studio.render.state === 'cancelled'", timeout=60_000)
     assert not list((out / "renders").glob("*/*.mp4"))  # a cancelled render leaves no video
+
+
+def _count(pg, test: str) -> int:
+    """Canvas pixels whose r, g, b satisfy the JS expression ``test``."""
+    return pg.evaluate("""async () => { await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+        const c = document.getElementById('canvas');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
+        for (let i = 0; i < d.length; i += 4) { const r = d[i], g = d[i + 1], b = d[i + 2]; if (%s) n++; }
+        return n; }""" % test)
+
+
+CYAN = "r < 90 && g > 170 && b > 170"
+MAGENTA = "g < 90 && r > 170 && b > 170"
+
+
+def test_colour_inks_live_and_hidden_layers(page, tmp_path):
+    from helpers import write_png
+
+    # bands of cyan, magenta, yellow and grey: every CMYK ink has something to print
+    h, w = 60, 96
+    rgb = np.full((h, w, 3), 255, np.uint8)
+    rgb[:, :24] = (40, 200, 220)
+    rgb[:, 24:48] = (220, 60, 200)
+    rgb[:, 48:72] = (240, 230, 40)
+    rgb[:, 72:] = (90, 90, 90)
+    pic = tmp_path / "bands.png"
+    write_png(pic, rgb)
+    page.select_option('[name="colour.colors"]', "cmyk")
+    page.set_input_files("#file", str(pic))
+    dots, _ = _wait_exact(page, -1)
+    cli = tmp_path / "cmyk.npz"
+    assert main(["image", str(pic), "--colors", "cmyk", "-o", str(cli), "-q", "--no-config-file"]) == 0
+    assert dots == len(load_points(cli)["xy"])  # the live view ends on the command's colour dots
+    assert page.evaluate("window.studio.inks.map(i => i.name)") == ["cyan", "magenta", "yellow", "black"]
+    cyan, magenta = _count(page, CYAN), _count(page, MAGENTA)
+    assert cyan > 20 and magenta > 20  # each ink in its own colour
+    page.uncheck('[name="ink-cyan"]')
+    assert _count(page, CYAN) == 0  # the hidden ink's pixels are gone
+    assert _count(page, MAGENTA) >= magenta  # the others stay (where cyan overlapped them, purer)
+    page.check('[name="ink-cyan"]')
+    assert _count(page, CYAN) == cyan
+    page.uncheck('[name="ink-magenta"]')
+    page.click("#plotterbox summary")
+    page.click("#plotbtn")
+    page.wait_for_function("window.studio.plot", timeout=60_000)
+    # the plotter preview has a pen per ink and leaves the hidden one out
+    assert page.evaluate("""() => { const c = document.getElementById('plot');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let m = 0, y = 0;
+        for (let i = 0; i < d.length; i += 4) { if (d[i] > 170 && d[i + 1] < 90 && d[i + 2] > 170) m++;
+          if (d[i] > 170 && d[i + 1] > 170 && d[i + 2] < 90) y++; }
+        return [m, y > 0]; }""") == [0, True]
+
+
+def test_size_map_from_the_page_and_focus_picked_on_the_picture(page, tmp_path):
+    from helpers import ramp, write_png
+
+    pic = _picture(tmp_path / "radial.png")
+    page.set_input_files("#file", str(pic))
+    _, gen = _wait_exact(page, -1)
+    # a bad file through the size map's picker: the field says why, the run goes on
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not a picture at all")
+    page.set_input_files("#sizemap", str(bad))
+    page.wait_for_function("window.studio.errors['stipple.size_map']", timeout=30_000)
+    assert "bad.png" in page.inner_text('.field[data-key="stipple.size_map"] .err')
+    smap = tmp_path / "map.png"
+    write_png(smap, ramp(36, 48))  # another size than the picture's: resized as the command does
+    page.set_input_files("#sizemap", str(smap))
+    page.wait_for_function("window.studio.sizeMap", timeout=30_000)
+    assert page.input_value('[name="stipple.size_model"]') == "map"
+    assert page.input_value('[name="stipple.size_map"]') == "map.png"
+    dots, gen = _wait_exact(page, gen)
+    cli = tmp_path / "map.npz"
+    assert main(["image", str(pic), "--size-model", "map", "--size-map", str(smap), "-o", str(cli), "-q",
+                 "--no-config-file"]) == 0
+    assert dots == len(load_points(cli)["xy"])
+    # the focus point of the radial model, clicked on the picture
+    page.select_option('[name="stipple.size_model"]', "radial")
+    dots, gen = _wait_exact(page, gen)
+    page.click('.field[data-key="stipple.focus"] button')
+    page.click("#canvas", position={"x": 20, "y": 50})
+    fx, fy = map(float, page.input_value('[name="stipple.focus"]').split())
+    assert abs(fx - 20) < 1 and abs(fy - 50) < 1  # picture pixels (the canvas may be drawn scaled)
+    dots2, _ = _wait_exact(page, gen)
+    cli = tmp_path / "focus.npz"
+    assert main(["image", str(pic), "--size-model", "radial", "--focus", str(fx), str(fy), "-o", str(cli), "-q",
+                 "--no-config-file"]) == 0
+    assert dots2 == len(load_points(cli)["xy"]) != dots  # the point moved the small dots

@@ -60,32 +60,20 @@ function draw(u) {
   const w = u.width, h = u.height;
   if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
   if (!image || image.width !== w || image.height !== h) { image = ctx.createImageData(w, h); cov = []; }
-  const layers = Math.max(u.inks, 1);
-  for (let k = 0; k < layers; k++) {
-    if (!cov[k]) cov[k] = new Float32Array(w * h); else cov[k].fill(0);
-  }
   const xy = u.xy, d = u.d, ink = u.ink, hidden = studio.hidden;
-  for (let i = 0; i < u.n; i++) {
-    const k = ink ? ink[i] : 0;
-    if (hidden.has(k)) continue;
-    const c = cov[k], r = 0.5 * d[i] * dotScale, x = xy[2 * i], y = xy[2 * i + 1];
-    const x0 = Math.max(0, Math.floor(x - r - 0.5)), x1 = Math.min(w - 1, Math.ceil(x + r + 0.5));
-    const y0 = Math.max(0, Math.floor(y - r - 0.5)), y1 = Math.min(h - 1, Math.ceil(y + r + 0.5));
-    for (let py = y0; py <= y1; py++) {
-      const dy = py + 0.5 - y, row = py * w;
-      for (let px = x0; px <= x1; px++) {
-        const dx = px + 0.5 - x, a = r + 0.5 - Math.sqrt(dx * dx + dy * dy);
-        if (a > 0) { const j = row + px, q = a < 1 ? a : 1; if (q > c[j]) c[j] = q; }
-      }
-    }
-  }
-  const px = image.data, n = w * h;
-  if (layers === 1 && !u.inks) {
-    const c = cov[0];
-    for (let j = 0, o = 0; j < n; j++, o += 4) {
-      const g = 255 - 255 * c[j]; px[o] = px[o + 1] = px[o + 2] = g; px[o + 3] = 255;
-    }
+  if (!u.inks) {
+    // black ink: each pixel keeps its darkest dot, written straight into the picture
+    const px = new Uint32Array(image.data.buffer);
+    px.fill(0xffffffff);
+    for (let i = 0; i < u.n; i++) dot(xy[2 * i], xy[2 * i + 1], 0.5 * d[i] * dotScale, w, h, null, px);
   } else {
+    const layers = u.inks;
+    for (let k = 0; k < layers; k++) { if (!cov[k]) cov[k] = new Float32Array(w * h); else cov[k].fill(0); }
+    for (let i = 0; i < u.n; i++) {
+      const k = ink[i];
+      if (!hidden.has(k)) dot(xy[2 * i], xy[2 * i + 1], 0.5 * d[i] * dotScale, w, h, cov[k], null);
+    }
+    const px = image.data, n = w * h;
     const f = studio.inks.map((i) => rgbOf(i.colour).map((v) => 1 - v / 255));
     for (let j = 0, o = 0; j < n; j++, o += 4) {
       let r = 255, g = 255, b = 255;
@@ -100,6 +88,25 @@ function draw(u) {
   $("hint").hidden = true;
 }
 
+// one dot of radius r at (x, y): its share of each pixel (1 inside, anti-aliased over the
+// edge pixel), kept where larger in a coverage array c or, black ink, as grey in px
+function dot(x, y, r, w, h, c, px) {
+  const x0 = Math.max(0, Math.floor(x - r - 0.5)), x1 = Math.min(w - 1, Math.ceil(x + r + 0.5));
+  const y0 = Math.max(0, Math.floor(y - r - 0.5)), y1 = Math.min(h - 1, Math.ceil(y + r + 0.5));
+  const out2 = (r + 0.5) * (r + 0.5), in2 = r > 0.5 ? (r - 0.5) * (r - 0.5) : -1;
+  for (let py = y0; py <= y1; py++) {
+    const dy = py + 0.5 - y, row = py * w;
+    for (let pxi = x0; pxi <= x1; pxi++) {
+      const dx = pxi + 0.5 - x, d2 = dx * dx + dy * dy;
+      if (d2 >= out2) continue;
+      const q = d2 <= in2 ? 1 : Math.min(r + 0.5 - Math.sqrt(d2), 1), j = row + pxi;
+      if (c) { if (q > c[j]) c[j] = q; continue; }
+      const g = (255.5 - 255 * q) | 0;
+      if (g < (px[j] & 255)) px[j] = 0xff000000 | (g << 16) | (g << 8) | g;
+    }
+  }
+}
+
 // the latest update is drawn at the next animation frame; one that a newer one replaced
 // before it was drawn is dropped
 let latest = null, shown = null;
@@ -110,10 +117,18 @@ function frame() {
   const t0 = performance.now();
   draw(shown);
   studio.drawMs = performance.now() - t0;  // the canvas's cost of the last update
+  studio.drawTotal = (studio.drawTotal || 0) + studio.drawMs;
   studio.drawn += 1;
   shown.traced[4] = 1;
 }
 requestAnimationFrame(frame);
+// the drawing's own cost: the last update drawn k times (ms each, sorted)
+studio.drawTimes = (k) => {
+  const u = latest || shown, t = [];
+  if (!u) return t;
+  for (let i = 0; i < k; i++) { const t0 = performance.now(); draw(u); t.push(performance.now() - t0); }
+  return t.sort((a, b) => a - b);
+};
 function redraw() { shown = null; if (lastPlot) drawPlot(lastPlot); }
 
 // one checkbox per ink layer: a hidden ink is left out of the canvas and the plotter preview
@@ -160,7 +175,7 @@ function onPoints(buf) {
     studio.timing.updatesPerSecond = (runCount - 1) / ((lastLive - runStart) / 1000);
     log(`${studio.timing.updatesPerSecond.toFixed(1)} live updates/s, ending at ${u.n} dots`);
   }
-  latest = u;
+  latest = u; studio.lastUpdate = u;
   studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
   $("iteration").textContent = u.iteration;
   $("dots").textContent = u.n;
