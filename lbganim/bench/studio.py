@@ -81,6 +81,26 @@ ARCS = """() => { const u = window.studio.trace.length && document.getElementByI
   return t.sort((a, b) => a - b); }"""
 
 
+def cpu_seconds(root: int) -> dict[int, float]:
+    """CPU seconds (user + system) of ``root`` and every process under it, by pid (Linux
+    /proc; empty elsewhere)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    procs = {}
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            f = (d / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        procs[int(d.name)] = (int(f[1]), (int(f[11]) + int(f[12])) / tick)
+    out, todo = {}, [root]
+    while todo:
+        p = todo.pop()
+        if p in procs:
+            out[p] = procs[p][1]
+            todo += [q for q, (pp, _) in procs.items() if pp == p]
+    return out
+
+
 def start_studio(out: Path):
     env = dict(os.environ)
     root = str(Path(__file__).resolve().parents[2])
@@ -110,7 +130,9 @@ def rates(trace, gen: int, final: int) -> dict:
 
 
 def wait_exact(pg, after_gen: int):
-    pg.wait_for_function(f"window.studio.exact && window.studio.lastGen > {after_gen}", timeout=300_000)
+    # polled every 100 ms, not at every animation frame (which would add work to the page)
+    pg.wait_for_function(f"window.studio.exact && window.studio.lastGen > {after_gen}", timeout=300_000,
+                         polling=100)
     return pg.evaluate("[window.studio.dots, window.studio.lastGen]")
 
 
@@ -146,8 +168,11 @@ def main(argv=None) -> int:
             wait_exact(pg, -1)
             gen0 = pg.evaluate("window.studio.lastGen")
             pg.evaluate("window.studio.drawTotal = 0; window.studio.drawn = 0")
+            cpu0, t0 = cpu_seconds(os.getpid()), time.perf_counter()
             pg.set_input_files("#file", str(pic))
             dots, gen = wait_exact(pg, gen0)
+            cpu1, t1 = cpu_seconds(os.getpid()), time.perf_counter()
+            studio_pids = set(cpu_seconds(proc.pid))
             cold_gen = gen
             trace = pg.evaluate("window.studio.trace")
             t = pg.evaluate("window.studio.timing")
@@ -166,6 +191,9 @@ def main(argv=None) -> int:
                 lat.append(pg.evaluate("window.studio.timing.changeLatency"))
                 warm.append(rates(pg.evaluate("window.studio.trace"), g2, d2))
                 gen = g2
+            used = {p: cpu1.get(p, 0.0) - cpu0.get(p, 0.0) for p in cpu1 if p != os.getpid()}
+            cpu_studio = sum(v for p, v in used.items() if p in studio_pids)
+            cpu_browser = sum(v for p, v in used.items() if p not in studio_pids)
             if a.keep:
                 Path(a.keep).mkdir(parents=True, exist_ok=True)
                 pg.screenshot(path=str(Path(a.keep) / "studio-bench.png"))
@@ -186,6 +214,12 @@ def main(argv=None) -> int:
         for k, w in enumerate(warm):
             print(f"  warm run {k + 1}: {w['updates']} live updates ({w['drawn']} drawn), "
                   f"{w.get('rate', 0):.1f}/s, {w.get('rate_big', 0):.1f}/s at >= 90% of the dots")
+        if cold["updates"]:
+            k = cold["updates"]
+            per = (cpu_studio + cpu_browser) / k
+            print(f"  CPU of the cold run ({t1 - t0:.2f} s, read to converged): studio {1000 * cpu_studio / k:.0f} ms, "
+                  f"browser {1000 * cpu_browser / k:.0f} ms a live update (on {os.cpu_count()} idle "
+                  f"cores: at most {os.cpu_count() / per:.0f} updates/s)")
         print(f"  page drawing: {draw_ms:.1f} ms an update while live; the last update drawn 30 times: "
               f"min {own[0]:.1f} ms, median {own[15]:.1f} ms (as one canvas path of arcs: min "
               f"{arcs[0]:.1f} ms, median {arcs[15]:.1f} ms)")

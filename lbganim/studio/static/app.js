@@ -54,6 +54,12 @@ function decode(buf) {
 // (the share of a pixel under its dots, overlaps counted once, edges anti-aliased), then the
 // inks multiplied on white paper as filters, as the exports draw them.
 let cov = [], image = null;
+function toLinear(c) { return c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4); }
+// linear light (4096 steps) to sRGB bytes
+const SRGB = Uint8Array.from({ length: 4096 }, (_, i) => {
+  const c = i / 4095;
+  return Math.round(255 * (c <= 0.0031308 ? 12.92 * c : 1.055 * Math.pow(c, 1 / 2.4) - 0.055));
+});
 function rgbOf(hex) { const v = parseInt(hex.slice(1), 16); return [(v >> 16) & 255, (v >> 8) & 255, v & 255]; }
 
 function draw(u) {
@@ -73,15 +79,17 @@ function draw(u) {
       const k = ink[i];
       if (!hidden.has(k)) dot(xy[2 * i], xy[2 * i + 1], 0.5 * d[i] * dotScale, w, h, cov[k], null);
     }
+    // the colour stills' filter model: each ink absorbs its share of linear light
     const px = image.data, n = w * h;
-    const f = studio.inks.map((i) => rgbOf(i.colour).map((v) => 1 - v / 255));
+    const f = studio.inks.map((i) => rgbOf(i.colour).map((v) => 1 - toLinear(v / 255)));
     for (let j = 0, o = 0; j < n; j++, o += 4) {
-      let r = 255, g = 255, b = 255;
+      let r = 1, g = 1, b = 1;
       for (let k = 0; k < layers; k++) {
         const a = cov[k][j];
         if (a > 0 && f[k]) { r *= 1 - a * f[k][0]; g *= 1 - a * f[k][1]; b *= 1 - a * f[k][2]; }
       }
-      px[o] = r; px[o + 1] = g; px[o + 2] = b; px[o + 3] = 255;
+      px[o] = SRGB[(r * 4095 + 0.5) | 0]; px[o + 1] = SRGB[(g * 4095 + 0.5) | 0];
+      px[o + 2] = SRGB[(b * 4095 + 0.5) | 0]; px[o + 3] = 255;
     }
   }
   ctx.putImageData(image, 0, 0);
@@ -109,9 +117,10 @@ function dot(x, y, r, w, h, c, px) {
 
 // the latest update is drawn at the next animation frame; one that a newer one replaced
 // before it was drawn is dropped
-let latest = null, shown = null;
+let latest = null, shown = null, pending = false;
+function schedule() { if (!pending) { pending = true; requestAnimationFrame(frame); } }
 function frame() {
-  requestAnimationFrame(frame);
+  pending = false;
   if (!latest || latest === shown) return;
   shown = latest;
   const t0 = performance.now();
@@ -121,7 +130,6 @@ function frame() {
   studio.drawn += 1;
   shown.traced[4] = 1;
 }
-requestAnimationFrame(frame);
 // the drawing's own cost: the last update drawn k times (ms each, sorted)
 studio.drawTimes = (k) => {
   const u = latest || shown, t = [];
@@ -129,7 +137,7 @@ studio.drawTimes = (k) => {
   for (let i = 0; i < k; i++) { const t0 = performance.now(); draw(u); t.push(performance.now() - t0); }
   return t.sort((a, b) => a - b);
 };
-function redraw() { shown = null; if (lastPlot) drawPlot(lastPlot); }
+function redraw() { shown = null; schedule(); if (lastPlot) drawPlot(lastPlot); }
 
 // one checkbox per ink layer: a hidden ink is left out of the canvas and the plotter preview
 function showInks(names, colours) {
@@ -175,7 +183,7 @@ function onPoints(buf) {
     studio.timing.updatesPerSecond = (runCount - 1) / ((lastLive - runStart) / 1000);
     log(`${studio.timing.updatesPerSecond.toFixed(1)} live updates/s, ending at ${u.n} dots`);
   }
-  latest = u; studio.lastUpdate = u;
+  latest = u; studio.lastUpdate = u; schedule();
   studio.dots = u.n; studio.iteration = u.iteration; studio.exact = u.kind === 2;
   $("iteration").textContent = u.iteration;
   $("dots").textContent = u.n;
