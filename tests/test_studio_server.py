@@ -254,3 +254,63 @@ def test_every_address_takes_ip_literals_only(studio):
         assert c.get(f"/api/params?token={t}", headers={"host": "192.168.1.20:9999"}).status_code == 403
         assert c.get(f"/api/params?token={t}", headers={"host": "evil.example:8765"}).status_code == 403
         assert c.get(f"/api/params?token={t}", headers={"origin": "http://10.0.0.1:8765"}).status_code == 403
+
+
+def test_update_encoding_round_trips_each_dots_ink():
+    rng = np.random.default_rng(3)
+    xy, d = rng.random((7, 2)) * 50, rng.random(7) * 3
+    ink = np.array([0, 0, 1, 3, 2, 2, 3], np.uint8)
+    u = E.decode(E.encode(E.LIVE, 4, 9, xy, d, 0.25, 50, 40, ink=ink, inks=4))
+    assert (u["kind"], u["generation"], u["iteration"], u["n"], u["inks"], u["width"], u["height"]) == \
+        (E.LIVE, 4, 9, 7, 4, 50, 40)
+    np.testing.assert_array_equal(u["xy"], xy.astype(np.float32))
+    np.testing.assert_array_equal(u["diameter"], d.astype(np.float32))
+    np.testing.assert_array_equal(u["ink"], ink)
+    mono = E.encode(E.LIVE, 1, 1, xy, d, 0.0, 50, 40)
+    assert len(mono) == E.HEADER.size + 12 * 7 and E.decode(mono)["inks"] == 0
+
+
+def test_colour_run_and_size_map_upload(client, studio, tmp_path):
+    import cv2
+
+    t = studio.token
+    rgb = np.zeros((30, 40, 3), np.uint8)
+    rgb[:, :20] = (230, 200, 40)  # BGR: a cyan half and a red half
+    rgb[:, 20:] = (40, 40, 220)
+    cv2.imwrite(str(tmp_path / "two.png"), rgb)
+    pic = client.post(f"/api/upload?name=two.png&token={t}", content=(tmp_path / "two.png").read_bytes()).json()
+    smap = client.post(f"/api/upload?name=map.png&use=map&token={t}",
+                       content=_png(tmp_path / "map.png").read_bytes()).json()
+    assert smap["kind"] == "map"
+    r = client.post(f"/api/upload?name=x.png&use=other&token={t}", content=b"x")
+    assert r.status_code == 400 and "unknown upload use" in r.json()["error"]
+    with client.websocket_connect(f"/ws?token={t}") as ws:
+        ws.send_text(json.dumps({"op": "open", "file": smap["id"]}))  # a size map is not an input
+        assert json.loads(ws.receive_text())["message"] == "unknown file: open it again"
+        ws.send_text(json.dumps({"op": "set", "key": "colour.colors", "value": "cmyk"}))
+        assert json.loads(ws.receive_text())["type"] == "ok"
+        ws.send_text(json.dumps({"op": "open", "file": pic["id"]}))
+        assert json.loads(ws.receive_text())["type"] == "opened"
+        inks = json.loads(ws.receive_text())
+        assert inks == {"type": "inks", "names": ["cyan", "magenta", "yellow", "black"],
+                        "colours": ["#00ffff", "#ff00ff", "#ffff00", "#000000"]}
+        last = _until_exact(ws)[-1]
+        assert last["inks"] == 4
+        cli = tmp_path / "two.npz"
+        assert main(["image", str(tmp_path / "two.png"), "--colors", "cmyk", "-o", str(cli), "-q",
+                     "--no-config-file"]) == 0
+        want = load_points(cli)
+        np.testing.assert_array_equal(last["ink"], want["ink"])  # each dot's ink, the command's
+        np.testing.assert_allclose(last["xy"], want["xy"].astype(np.float32))
+        assert json.loads(ws.receive_text())["type"] == "done"
+        ws.send_text(json.dumps({"op": "size_map", "file": pic["id"]}))  # an input is not a size map
+        assert "unknown size map" in json.loads(ws.receive_text())["message"]
+        ws.send_text(json.dumps({"op": "size_map", "file": smap["id"]}))
+        msgs = [json.loads(ws.receive_text()) for _ in range(2)]
+        assert msgs[0] == {"type": "ok", "key": "stipple.size_map"}
+        assert msgs[1] == {"type": "size_map", "name": "map.png", "width": 48, "height": 40}
+        warm = _until_exact(ws)
+        ws.send_text(json.dumps({"op": "export", "what": "toml"}))
+        cfg = _file(ws, studio).read_text()
+    assert 'size_model = "map"' in cfg and "map.png" in cfg
+    assert warm[-1]["inks"] == 4

@@ -123,9 +123,10 @@ class Session:
     def built(self, values=None) -> dict[str, P.ParamGroup]:
         return table.build(self.values if values is None else values)
 
-    async def set_value(self, key: str, value, *more):
+    async def set_value(self, key: str, value, *more, notice: dict | None = None):
         """Set ``key`` (and the ``(key, value)`` pairs of ``more``) to a value from the
-        page, checked as the command checks it; a change restarts the run warm."""
+        page, checked as the command checks it; a change restarts the run warm (after
+        ``notice``, a message for the page, once the values are checked)."""
         values = {s: dict(d) for s, d in self.values.items()}
         for k, val in ((key, value),) + more:
             section, _, name = str(k).partition(".")
@@ -144,6 +145,8 @@ class Session:
         old = self.built()
         self.values = values
         self.send({"type": "ok", "key": key})
+        if notice is not None:
+            self.send(notice)
         if self.input is None:
             return
         if built["density"] != old["density"] or built["stipple"] != old["stipple"] \
@@ -155,9 +158,9 @@ class Session:
         info = self.studio.inputs.get(file_id)
         if info is None or info.get("use") != "map":
             raise LbganimError("unknown size map: choose it again")
-        await self.set_value("stipple.size_map", info["path"], ("stipple.size_model", "map"))
-        self.send({"type": "size_map", "name": info["name"], "width": info["width"],
-                   "height": info["height"]})
+        await self.set_value("stipple.size_map", info["path"], ("stipple.size_model", "map"),
+                             notice={"type": "size_map", "name": info["name"], "width": info["width"],
+                                     "height": info["height"]})
 
     # -- inputs -------------------------------------------------------------------
     async def open(self, msg):
