@@ -303,6 +303,12 @@ def test_colour_run_and_size_map_upload(client, studio, tmp_path):
         np.testing.assert_array_equal(last["ink"], want["ink"])  # each dot's ink, the command's
         np.testing.assert_allclose(last["xy"], want["xy"].astype(np.float32))
         assert json.loads(ws.receive_text())["type"] == "done"
+        ws.send_text(json.dumps({"op": "export", "what": "npz"}))  # the colour still's writers
+        got = load_points(_file(ws, studio))
+        for k in ("xy", "diameter", "id", "ink", "inks"):
+            np.testing.assert_array_equal(got[k], want[k])
+        ws.send_text(json.dumps({"op": "export", "what": "svg"}))
+        assert _file(ws, studio).read_text().count('inkscape:groupmode="layer"') == 4
         ws.send_text(json.dumps({"op": "size_map", "file": pic["id"]}))  # an input is not a size map
         assert "unknown size map" in json.loads(ws.receive_text())["message"]
         ws.send_text(json.dumps({"op": "size_map", "file": smap["id"]}))
