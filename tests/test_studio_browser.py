@@ -67,7 +67,9 @@ def page(browser, server):
 
 
 def _dark_pixels(pg) -> int:
-    return pg.evaluate("""async () => { await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+    # after the next animation frame, when the page draws the latest update
+    return pg.evaluate("""async () => {
+        await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
         const c = document.getElementById('canvas');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
         for (let i = 0; i < d.length; i += 4) if (d[i] < 128) n++; return n; }""")
@@ -168,7 +170,9 @@ def test_clip_scrub_preview_render_cancel(page, server, tmp_path):
 
 def _count(pg, test: str) -> int:
     """Canvas pixels whose r, g, b satisfy the JS expression ``test``."""
-    return pg.evaluate("""async () => { await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+    # after the next animation frame, when the page draws the latest update
+    return pg.evaluate("""async () => {
+        await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
         const c = document.getElementById('canvas');
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;
         for (let i = 0; i < d.length; i += 4) { const r = d[i], g = d[i + 1], b = d[i + 2]; if (%s) n++; }

@@ -67,13 +67,13 @@ def stippler_iteration_ms(rho, size: float) -> tuple[float, int]:
 
 
 #: the same dots as one canvas path of arcs (the page's drawing before it drew pixels), for comparison
-ARCS = """() => { const u = window.studio.trace.length && document.getElementById('canvas');
-  const c = document.createElement('canvas'); c.width = 512; c.height = 512; const g = c.getContext('2d');
-  const src = document.getElementById('canvas').getContext('2d');
-  const t = []; const pts = window.studio.lastUpdate;
+ARCS = """() => {
+  const pts = window.studio.lastUpdate, c = document.createElement('canvas'), g = c.getContext('2d');
+  c.width = pts.width; c.height = pts.height;
+  const t = [];
   for (let k = 0; k < 30; k++) {
     const t0 = performance.now();
-    g.fillStyle = '#fff'; g.fillRect(0, 0, 512, 512); g.fillStyle = '#000'; g.beginPath();
+    g.fillStyle = '#fff'; g.fillRect(0, 0, c.width, c.height); g.fillStyle = '#000'; g.beginPath();
     for (let i = 0; i < pts.n; i++) { const r = 0.5 * pts.d[i], x = pts.xy[2 * i], y = pts.xy[2 * i + 1];
       g.moveTo(x + r, y); g.arc(x, y, r, 0, 6.283185307179586); }
     g.fill(); g.getImageData(0, 0, 1, 1); t.push(performance.now() - t0);
