@@ -296,7 +296,10 @@ class AnimateParams(ParamGroup):
                                           "more, is not computed again in that frame (0: every active cell "
                                           "every iteration)")
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
-    flow_scale: float = option(1.0, gt=0.0, hi=1.0, help="compute the flow at this fraction of the resolution")
+    flow_scale: float = option(0.0, lo=0.0, hi=1.0,
+                               help="compute the flow at this fraction of the resolution (0: automatic, "
+                                    "1/k for the largest whole k that keeps the flow at least 640 px wide: "
+                                    "1 below 1280 px, 1/2 at 1280x720, 1/3 at 1920x1080)")
     scene_cut: float = option(0.04, gt=0.0, hi=1.0,
                               help="cut score (0..1: mean grey change that motion of a thumbnail pixel "
                                    "cannot explain, see lbganim.video.shots) that marks a scene cut")

@@ -315,10 +315,30 @@ def test_make_flow_unknown_method_names_it_and_lists_valid():
     assert isinstance(make_flow("dis-ultrafast"), DISFlow)
 
 
-@pytest.mark.parametrize("scale", [0.0, -0.5, 1.5, float("nan"), True, "0.5"])
+@pytest.mark.parametrize("scale", [-0.5, 1.5, float("nan"), True, "0.5"])
 def test_bad_flow_scale(scale):
     with pytest.raises(LbganimError):
         make_flow("dis-fast", scale=scale)
+
+
+def test_automatic_flow_scale_keeps_the_flow_at_least_640_px_wide(shifted):
+    from lbganim.flow import auto_flow_scale
+
+    auto = make_flow("dis-fast", scale=0.0)
+    assert auto.check_size(768, 576) == (768, 576)  # narrower than 1280: full resolution
+    assert auto.check_size(1280, 720) == (640, 360)
+    assert auto.check_size(1920, 1080) == (640, 360)
+    assert auto.check_size(2000, 1000) == (667, 333)  # whole factors only: 1/3
+    assert [auto_flow_scale(w) for w in (639, 1279, 1280, 1919, 1920)] == [1.0, 1.0, 0.5, 0.5, 1 / 3]
+    # the automatic scale is the explicit one it picks, on frames it halves
+    f0, f1 = (np.ascontiguousarray(np.tile(f, (1, 5))[:, :1280]) for f in shifted)
+    assert f0.shape[1] == 1280
+    np.testing.assert_array_equal(auto(f0, f1), make_flow("dis-fast", scale=0.5)(f0, f1))
+    assert not np.array_equal(auto(f0, f1), make_flow("dis-fast", scale=1.0)(f0, f1))
+    # the parameter's default is the automatic one
+    from lbganim.params import AnimateParams
+
+    assert AnimateParams().flow_scale == 0.0
 
 
 def test_frame_validation(shifted):

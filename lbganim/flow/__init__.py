@@ -45,14 +45,29 @@ from ..kernels.advect import sample_flow_bilinear
 # validation helpers
 # --------------------------------------------------------------------------
 
+#: the automatic flow scale (``flow_scale`` 0) keeps the flow at least this wide
+AUTO_FLOW_WIDTH = 640
+
+
 def _check_scale(scale):
-    """Return ``scale`` as a float in (0, 1] or raise LbganimError."""
+    """Return ``scale`` as a float in [0, 1] (0: automatic) or raise LbganimError."""
     if isinstance(scale, bool) or not isinstance(scale, numbers.Real):
-        raise LbganimError(f"flow_scale must be a number in (0, 1], got {scale!r}")
+        raise LbganimError(f"flow_scale must be a number in [0, 1], got {scale!r}")
     s = float(scale)
-    if not (0.0 < s <= 1.0):  # also rejects NaN
-        raise LbganimError(f"flow_scale must be in (0, 1], got {scale!r}")
+    if not (0.0 <= s <= 1.0):  # also rejects NaN
+        raise LbganimError(f"flow_scale must be in [0, 1] (0: automatic), got {scale!r}")
     return s
+
+
+def auto_flow_scale(width: int) -> float:
+    """``flow_scale`` 0's scale for frames ``width`` px wide: 1/k for the largest whole k
+    that keeps the flow at least :data:`AUTO_FLOW_WIDTH` px wide.
+
+    A dense flow of a 1280x720 frame costs DIS about 2.7x the CPU at full resolution
+    than at half, for dots several pixels apart: on camera motion the half-resolution
+    flow gave the same tone against stills and no less id survival, and flickered less
+    (``python -m lbganim.bench.tone``). Whole factors keep the area resampling exact."""
+    return 1.0 / max(1, int(width) // AUTO_FLOW_WIDTH)
 
 
 def _check_frames(prev, next_, who):
@@ -244,8 +259,9 @@ def make_flow(method, *, scale=1.0):
     ----------
     method : str
         One of :data:`FLOW_METHODS`.
-    scale : float in (0, 1]
-        ``flow_scale``: compute on frames downscaled by this factor.
+    scale : float in [0, 1]
+        ``flow_scale``: compute on frames downscaled by this factor (0: by
+        :func:`auto_flow_scale` of the frames' width).
 
     Returns
     -------

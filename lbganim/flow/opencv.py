@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from ..errors import LbganimError
-from . import FlowProvider, _check_frames, _check_scale
+from . import FlowProvider, _check_frames, _check_scale, auto_flow_scale
 
 
 class OpenCVFlow(FlowProvider):
@@ -16,9 +16,10 @@ class OpenCVFlow(FlowProvider):
 
     Parameters
     ----------
-    scale : float in (0, 1]
+    scale : float in [0, 1]
         ``flow_scale``: the flow is computed on frames resized by this factor
-        and resized back to full resolution, vectors multiplied by 1/scale.
+        and resized back to full resolution, vectors multiplied by 1/scale
+        (0: the factor :func:`~lbganim.flow.auto_flow_scale` picks for the width).
     """
 
     #: smallest frame side (after ``scale``) the method accepts
@@ -35,15 +36,20 @@ class OpenCVFlow(FlowProvider):
         """The (W, H) the flow is computed at for w x h frames; an error if too small
         (callers check before any work)."""
         sw, sh = w, h
-        if self.scale < 1.0:
-            sw = max(1, int(round(w * self.scale)))
-            sh = max(1, int(round(h * self.scale)))
+        scale = self.scale_for(w)
+        if scale < 1.0:
+            sw = max(1, int(round(w * scale)))
+            sh = max(1, int(round(h * scale)))
         if min(sw, sh) < self.min_side:
             raise LbganimError(
                 f"{self.name}: frames must be at least {self.min_side} px on each side after "
-                f"flow_scale {self.scale:g}, got {sw}x{sh}"
+                f"flow_scale {scale:g}, got {sw}x{sh}"
             )
         return sw, sh
+
+    def scale_for(self, width: int) -> float:
+        """The factor frames ``width`` px wide are resized by."""
+        return self.scale if self.scale > 0 else auto_flow_scale(width)
 
     def __call__(self, prev, next, frame_index=0):
         prev, next = _check_frames(prev, next, self.name)
