@@ -13,10 +13,10 @@ panned and zoomed. Each is stippled twice:
 * as a user runs it: ``lbganim video clip.mp4 -o out.mp4`` in a fresh process, timed from
   start-up to the closed file (imports, warm-up, frame 0 and encoding included).
 
-The dot size gives about 20k dots at 720p and 45k at 1080p on the first frame; each clip
-has 120 frames (12 with ``--quick``).
-Targets (whole process, 2 cores): >= 12 frames/s at 1280x720 with camera motion, >= 20
-with a static camera, >= 6 at 1920x1080.
+The dot sizes are the targets' (``--size 5.5``: about 21k dots at 720p and 47k at
+1080p; ``--size 4`` on the static camera); each clip has 120 frames (12 with ``--quick``).
+Targets (whole process, 2 cores): >= 12 frames/s at 1280x720 with camera motion (>= 10
+with ``--points-dir``), >= 6 at 1920x1080, >= 30 with a static camera at 768x576.
 
 Timings on a shared 2-core machine are noisy: per-stage figures are medians over the
 frames (the mean is printed beside them).
@@ -145,15 +145,17 @@ def stipple_clip(clip: Path, out: Path, dot: float, frames: int | None = None) -
     return dict(size=source.size, stats=stats, wall=wall, src=src_log, frames=anim.log, ap=ap)
 
 
-def whole_process(clip: Path, out: Path, dot: float) -> float:
-    """Seconds of ``lbganim video clip --size dot -o out.mp4`` in a fresh process, from
-    start-up to the closed file (imports, warm-up, frame 0 and encoding included)."""
+def whole_process(clip: Path, out: Path, dot: float, points_dir: Path | None = None) -> float:
+    """Seconds of ``lbganim video clip --size dot -o out.mp4`` (``--points-dir`` too where
+    given) in a fresh process, from start-up to the closed file (imports, warm-up, frame 0
+    and encoding included)."""
     import subprocess
     import sys
 
+    extra = ["--points-dir", str(points_dir), "--replace"] if points_dir is not None else []
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "lbganim", "video", str(clip), "--size", f"{dot:.4f}",
-                        "-o", str(out), "-q"], capture_output=True, text=True, timeout=3600)
+                        "-o", str(out), "-q", *extra], capture_output=True, text=True, timeout=3600)
     if p.returncode != 0:
         raise RuntimeError(f"lbganim video failed: {(p.stderr.strip().splitlines() or ['?'])[-1]}")
     return time.perf_counter() - t0
@@ -243,10 +245,11 @@ def report(run: dict, label: str, target: float | None = None) -> dict:
                 recomputed=statistics.median(rec) if rec else 1.0)
 
 
-#: (label, width, height, dots, static camera, whole-process target frames/s)
-CLIPS = (("1280x720, camera motion", 1280, 720, 20_000, False, 12.0),
-         ("1280x720, static camera", 1280, 720, 20_000, True, 20.0),
-         ("1920x1080, camera motion", 1920, 1080, 45_000, False, 6.0))
+#: (label, width, height, dot size, static camera, whole-process target frames/s, also with
+#: --points-dir and its target): the rows of the engine's speed targets
+CLIPS = (("1280x720, camera motion", 1280, 720, 5.5, False, 12.0, 10.0),
+         ("1920x1080, camera motion", 1920, 1080, 5.5, False, 6.0, None),
+         ("768x576, static camera", 768, 576, 4.0, True, 30.0, None))
 
 
 def run(quick: bool = False) -> None:
@@ -254,7 +257,7 @@ def run(quick: bool = False) -> None:
     (``lbganim video`` from start-up to the closed file) on the same clip."""
     import numba
 
-    # 120 frames: issue 8 measures the whole process on a 120-frame 720p clip
+    # 120 frames: the engine's targets are whole-process rates over 120-frame clips
     n = 12 if quick else 120
     print("lbganim video benchmark (render_animation: decode -> density -> DIS flow -> advect -> "
           "LBG -> render -> H.264)")
@@ -263,27 +266,27 @@ def run(quick: bool = False) -> None:
     t0 = time.perf_counter()
     warm_up()
     print(f"warm-up (kernels, OpenCV, ffmpeg on a tiny clip): {time.perf_counter() - t0:.1f} s")
-    from ..density import darkness, to_grey
-    from ..io.frames import open_source
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="lbganim-bench-video-") as tmp:
         tmp = Path(tmp)
-        for label, w, h, dots, static, target in CLIPS:
+        for label, w, h, dot, static, target, points_target in CLIPS:
             clip = tmp / f"clip{w}{'s' if static else ''}.mp4"
             make_clip(clip, w, h, n, static=static)
-            with open_source(clip, frames=1) as src:
-                first = next(iter(src))[1]
-            rho = darkness(to_grey(first))
-            dot = math.sqrt(4.0 * float(rho.sum(dtype=np.float64)) / (math.pi * dots))
-            r = report(stipple_clip(clip, tmp / "out.mp4", dot), f"{label} (dot {dot:.2f} px)", target)
+            r = report(stipple_clip(clip, tmp / "out.mp4", dot), f"{label} (--size {dot:g})", target)
             wall = whole_process(clip, tmp / "whole.mp4", dot)
             print(f"  whole process (lbganim video, fresh process, {n} frames): {wall:.1f} s, "
                   f"{n / wall:.1f} frames/s (target >= {target:g})")
-            rows.append((label, r["dots"], n / wall, target, r["recomputed"]))
-    print(f"\n{'clip':<28}{'dots':>7}{'whole fps':>11}{'target':>8}{'recomputed':>12}")
-    for label, dots, fps, target, rec in rows:
-        print(f"{label:<28}{dots:>7}{fps:>11.1f}{target:>8g}{100 * rec:>11.0f}%")
+            rows.append((label, dot, r["dots"], n / wall, target, r["recomputed"]))
+            if points_target is not None:
+                wall = whole_process(clip, tmp / "whole.mp4", dot, points_dir=tmp / "points")
+                print(f"  the same with --points-dir (a points file a frame): {wall:.1f} s, "
+                      f"{n / wall:.1f} frames/s (target >= {points_target:g})")
+                rows.append((label + ", --points-dir", dot, r["dots"], n / wall, points_target,
+                             r["recomputed"]))
+    print(f"\n{'clip':<40}{'size':>5}{'dots':>7}{'whole fps':>11}{'target':>8}{'recomputed':>12}")
+    for label, dot, dots, fps, target, rec in rows:
+        print(f"{label:<40}{dot:>5g}{dots:>7}{fps:>11.1f}{target:>8g}{100 * rec:>11.0f}%")
 
 
 if __name__ == "__main__":  # pragma: no cover
