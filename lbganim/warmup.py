@@ -18,6 +18,7 @@ import numpy as np
 KERNEL_MODULES = ("lbganim.kernels.active", "lbganim.kernels.advect", "lbganim.kernels.cache_lock",
                   "lbganim.kernels.frame", "lbganim.kernels.lbg", "lbganim.kernels.line",
                   "lbganim.kernels.mandelbrot", "lbganim.kernels.perturbation",
+                  "lbganim.kernels.perturbation_dd",
                   "lbganim.kernels.render", "lbganim.kernels.separate", "lbganim.kernels.shapes",
                   "lbganim.kernels.tour", "lbganim.kernels.voronoi")
 
@@ -160,6 +161,11 @@ def warm_deep():
     mp = MandelbrotParams(start_width="1e-20", frames=1, resolution="16x9", supersample=1)
     for _ in zoom_frames(mp):
         pass
+    from .kernels.perturbation_dd import dd_samples, empty_index
+
+    ref = np.zeros(2)
+    dd_samples(empty_index(), empty_index(), 0.5, -60, 8.0, 4.5, 1.0, ref, ref, ref, ref, 1,
+               10, 65536.0, np.zeros((9, 16)))
 
 
 # two groups of about the same compile time, with no kernel in both

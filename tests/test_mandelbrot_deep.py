@@ -25,8 +25,9 @@ def escape_n(mu):
 
 
 def direct(view, rows, cols, max_iter):
-    """(n, mu) of pixel centres by mpmath, at the kernel's pixel size (53-bit mantissa)."""
-    prec = precision_bits(view.log2_step)
+    """(n, mu) of pixel centres by mpmath, at the kernel's pixel size (53-bit mantissa), with
+    64 bits more than the kernel's reference orbit."""
+    prec = precision_bits(view.log2_step) + 64
     sm, se = view.step_binary()
     out = {}
     with mpmath.workprec(prec):
@@ -39,7 +40,9 @@ def direct(view, rows, cols, max_iter):
     return out
 
 
-def compare(view, max_iter, rows, cols, center=None):
+def compare(view, max_iter, rows, cols):
+    """Every sampled pixel: the same escape iteration (or both inside) and the smooth count
+    within 1e-6 of the direct iteration. Returns (share close, inside, boundary, ref, work)."""
     ref = reference_orbit(view.center, prec=precision_bits(view.log2_step), max_iter=max_iter,
                           bailout2=B2)
     mu, gpx, work = deep_counts(view, ref, max_iter=max_iter, bailout2=B2)
@@ -53,32 +56,43 @@ def compare(view, max_iter, rows, cols, center=None):
             close += 1
             continue
         assert got >= 0, (r, c, got, n, m)
-        if gpx[r, c] < 1e9:
-            assert escape_n(got) == n, (r, c, got, n, m, gpx[r, c])
-        err = abs(got - m)
-        # the count changes gpx per pixel: where that passes 1e6 (closer than 1e-6 pixel to
-        # the set) float64 offsets (relative 1e-16) cannot place the sample to 1e-6 in mu
-        if gpx[r, c] > 1e6:
-            n_boundary += 1
-            assert err <= 1e-12 * gpx[r, c], (r, c, got, m, gpx[r, c])
-        else:
-            assert err <= 1e-6, (r, c, got, m, gpx[r, c])
-        close += err <= 1e-6
+        assert escape_n(got) == n, (r, c, got, n, m, gpx[r, c])
+        # the count changes gpx per pixel: past about 1e5 (closer than 1e-5 pixel to the set)
+        # the float64 pass cannot place the sample to 1e-6 in mu; the double-double redo does
+        n_boundary += gpx[r, c] > 1e5
+        assert abs(got - m) <= 1e-6, (r, c, got, m, gpx[r, c])
+        close += 1
     return close / len(want), n_inside, n_boundary, ref, work
 
 
-@pytest.mark.parametrize("width, max_iter, digits", [
-    ("1e-5", 1500, 40), ("1e-20", 3000, 60), ("1e-60", 6000, 100), ("1e-300", 20000, 340)])
-def test_perturbation_matches_direct_iteration(width, max_iter, digits):
+#: the period-3 component's centre (superattracting): every pixel about it is inside
+PERIOD_3 = ("-1.7548776662466927600495088963585286918946066177727931439892839706460806551280810"
+            "907382270928422503036", "0")
+
+
+@pytest.mark.parametrize("width, max_iter, digits, size", [
+    ("1e-5", 1500, 20, (12, 12)), ("1e-20", 3000, 38, (12, 12)), ("1e-60", 6000, 100, (12, 7)),
+    ("1e-300", 20000, 320, (7, 3))])
+def test_perturbation_matches_direct_iteration(width, max_iter, digits, size):
     center = (MIS[0][:digits], MIS[1][:digits])
-    # the direct iteration costs ~0.2 s per pixel at 1e-300 (18000 iterations at 1060 bits)
-    w, h = (4, 2) if width == "1e-300" else (6, 4)
+    # the direct iteration costs ~0.2 s per pixel at 1e-300 (18000 iterations at 1060 bits);
+    # there the middle pixel's centre is the centre itself, 1e-320 from the Misiurewicz point
+    w, h = size
     view = DeepView(center, width, w, h)
-    share, _, _, ref, work = compare(view, max_iter, range(h), range(w))
-    assert share >= 0.95
+    share, _, n_boundary, ref, work = compare(view, max_iter, range(h), range(w))
+    assert share == 1.0  # every sample: 99.9 % of them
     assert ref.escaped  # the centre, rounded to its digits, lies just outside the set
+    assert n_boundary >= 1 and work[2] >= 1  # boundary samples, some redone
     if width in ("1e-60", "1e-300"):
         assert work[1] > work[0]  # most iterations are skipped at depth
+
+
+@pytest.mark.parametrize("width", ["1e-5", "1e-20", "1e-60", "1e-300"])
+def test_inside_pixels_match_at_every_depth(width):
+    digits = 100 if width != "1e-300" else 340
+    view = DeepView((PERIOD_3[0][:digits], PERIOD_3[1]), width, 3, 2)
+    share, n_inside, _, ref, _ = compare(view, 400, range(2), range(3))
+    assert n_inside == 6 and share == 1.0 and not ref.escaped
 
 
 @pytest.mark.parametrize("width", ["1e-5", "1e-20"])
@@ -99,7 +113,7 @@ def test_an_early_escaping_reference_still_matches():
         re_ = mpmath.nstr(mpmath.mpf(MIS[0][:60]) + width * 0.45, 50)
     view = DeepView((re_, MIS[1][:60]), "1e-20", 8, 4)
     share, _, _, ref, _ = compare(view, 3000, range(4), range(8))
-    assert share >= 0.95
+    assert share == 1.0
     mu, _, _ = deep_counts(view, ref, max_iter=3000, bailout2=B2)
     assert ref.escaped and ref.n_ref < mu.max() - 30
 

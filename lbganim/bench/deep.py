@@ -1,6 +1,8 @@
 """Deep zoom benchmark: the fractal time of one 640x360 frame (supersample 2, the demo's)
 at widths 1e-5, 1e-20, 1e-60 and 1e-300 about the Misiurewicz point M(24, 1), with the
-iterations computed and skipped by the bilinear approximation.
+iterations computed and skipped by the bilinear approximation; then the same view's
+pixel-centre counts as ``--counts-out`` writes them, with the samples redone in
+double-double.
 
 Every width is drawn by perturbation (1e-5 too, to compare), after one untimed frame that
 compiles the kernels; the reference orbit's time is reported apart. Run with
@@ -48,19 +50,26 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
         ref = reference_orbit(MIS, prec=precision_bits(view.log2_step), max_iter=max_iter,
                               bailout2=b2)
         t1 = time.perf_counter()
-        mu, _, (done, skipped) = deep_counts(view, ref, max_iter=max_iter,
-                                             supersample=supersample, bailout2=b2)
+        c1 = time.process_time()
+        mu, _, (done, skipped, _) = deep_counts(view, ref, max_iter=max_iter,
+                                                supersample=supersample, bailout2=b2, redo=False)
         t2 = time.perf_counter()
+        c2 = time.process_time()
+        # the pixel centres with the double-double redo, as --counts-out writes them
+        _, _, (_, _, redone) = deep_counts(view, ref, max_iter=max_iter, bailout2=b2)
+        c3 = time.process_time()
         esc = mu[mu >= 0]
         row = dict(width=width, max_iter=max_iter, reference_s=t1 - t0, frame_s=t2 - t1,
+                   frame_cpu_s=c2 - c1, redone=redone, counts_cpu_s=c3 - c2,
                    computed=done, skipped=skipped, share_skipped=skipped / max(done + skipped, 1),
                    mean_count=float(esc.mean()) if esc.size else float("nan"),
                    inside=float((mu < 0).mean()))
         rows.append(row)
         print(f"width {width:>7}: budget {max_iter:6d}, reference {row['reference_s']:6.2f} s, "
-              f"frame {row['frame_s']:6.2f} s, iterations {done + skipped:.3e} "
-              f"({row['share_skipped']:.1%} skipped), mean count {row['mean_count']:.0f}, "
-              f"inside {row['inside']:.1%}")
+              f"frame {row['frame_s']:6.2f} s ({row['frame_cpu_s']:.2f} s CPU), iterations "
+              f"{done + skipped:.3e} ({row['share_skipped']:.1%} skipped), mean count "
+              f"{row['mean_count']:.0f}, inside {row['inside']:.1%}; pixel-centre counts "
+              f"{row['counts_cpu_s']:.2f} s CPU, {redone} redone in double-double")
     return rows
 
 

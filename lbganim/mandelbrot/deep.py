@@ -27,6 +27,13 @@ DEEP_LIMIT = Decimal("1e-1500")
 #: views at least this wide keep the bulb test of the float64 kernel (float64 ``c`` is
 #: exact enough there)
 BULB_TEST_WIDTH = 1e-10
+#: smooth-count tolerance the samples are held to (against a direct arbitrary-precision
+#: iteration of the same point)
+COUNT_TOLERANCE = 1e-6
+#: the float64 perturbation's count error is below ``gpx * mu * 2^-53`` times this (measured
+#: up to 29 times at 1e-60 against the double-double redo); samples whose bound passes
+#: ``COUNT_TOLERANCE`` are redone in double-double
+REDO_SAFETY = 64.0
 
 _CTX = decimal.Context(prec=60, Emin=-999_999_999, Emax=999_999_999)
 
@@ -129,7 +136,7 @@ class DeepView:
 
 
 def deep_counts(view: DeepView, ref, *, max_iter: int, supersample: int = 1, bailout2: float,
-                epsilon: float | None = None):
+                epsilon: float | None = None, redo: bool = True):
     """Smooth counts of a deep view by perturbation against ``ref``.
 
     Samples of pixel (r, c) sit at ``(c + (sx + 0.5) / ss, r + (sy + 0.5) / ss)``
@@ -145,6 +152,10 @@ def deep_counts(view: DeepView, ref, *, max_iter: int, supersample: int = 1, bai
     bailout2 : float
     epsilon : float, optional
         BLA tolerance (default ``lbganim.kernels.perturbation.EPSILON``; 0 skips nothing).
+    redo : bool
+        Redo in double-double the escaped samples whose float64 error bound
+        ``gpx * mu * 2^-53 * REDO_SAFETY`` passes ``COUNT_TOLERANCE`` (those within about
+        1e-4 pixel of the set, at most a few per thousand; ``gpx`` stays the float64 one).
 
     Returns
     -------
@@ -152,8 +163,8 @@ def deep_counts(view: DeepView, ref, *, max_iter: int, supersample: int = 1, bai
         Smooth counts, ``-1.0`` inside.
     gpx : float64 (H ss, W ss)
         ``|grad mu| * step``.
-    work : (int, int)
-        Iterations computed and iterations skipped.
+    work : (int, int, int)
+        Iterations computed and iterations skipped (float64 pass), samples redone.
     """
     from ..kernels import perturbation as _p
 
@@ -174,4 +185,14 @@ def deep_counts(view: DeepView, ref, *, max_iter: int, supersample: int = 1, bai
     _p.perturb_grid(ref.zr, ref.zi, ref.n_ref, n_bla if eps > 0 else 0, *tables, sm, se,
                     half_w, half_h, 1.0 / ss, cre, cim, bulbs, int(max_iter), float(bailout2),
                     mu, gpx, work)
-    return mu, gpx, (int(work[:, 0].sum()), int(work[:, 1].sum()))
+    redone = 0
+    if redo and ref.zr_lo is not None:
+        from ..kernels.perturbation_dd import dd_samples
+
+        bound = gpx * mu * (2.0 ** -53 * REDO_SAFETY)
+        rows, cols = np.nonzero((mu >= 0.0) & (bound > COUNT_TOLERANCE))
+        redone = int(rows.size)
+        dd_samples(rows.astype(np.int64), cols.astype(np.int64), sm, se, half_w, half_h,
+                   1.0 / ss, ref.zr, ref.zi, ref.zr_lo, ref.zi_lo, ref.n_ref, int(max_iter),
+                   float(bailout2), mu)
+    return mu, gpx, (int(work[:, 0].sum()), int(work[:, 1].sum()), redone)

@@ -61,9 +61,10 @@ class ZoomRenderer:
                                        bailout2=ESCAPE_RADIUS ** 2)
         return self.ref
 
-    def sample_counts(self, k: int, ss: int):
+    def sample_counts(self, k: int, ss: int, redo: bool = False):
         """(mu, gpx, work) of frame ``k``'s samples (``ss`` per pixel side): smooth counts
-        (-1 inside), gradients in output pixels, iterations (computed, skipped)."""
+        (-1 inside), gradients in output pixels, iterations (computed, skipped) and samples
+        redone in double-double (``redo``, see ``deep_counts``)."""
         mp = self.mp
         w, h = self.size
         max_iter = frame_budget(mp, k)
@@ -72,11 +73,11 @@ class ZoomRenderer:
             cre, cim = (float(v) for v in mp.center)
             view = MandelbrotView(cre, cim, width, w * ss, h * ss)
             mu, grad = smooth_counts(view, max_iter=max_iter)
-            return mu, grad * (width / w), (None, None)
+            return mu, grad * (width / w), (None, None, 0)
         view = DeepView(mp.center, frame_width(mp, k), w, h)
         ref = self._reference(view, max_iter)
         return deep_counts(view, ref, max_iter=max_iter, supersample=ss,
-                           bailout2=ESCAPE_RADIUS ** 2)
+                           bailout2=ESCAPE_RADIUS ** 2, redo=redo)
 
     def frame(self, k: int) -> np.ndarray:
         """Darkness (float32 (H, W)) of frame ``k``; frames must come in order when the band
@@ -86,6 +87,9 @@ class ZoomRenderer:
         mp = self.mp
         w, h = self.size
         t0 = time.perf_counter()
+        # the darkness needs no double-double redo: a sample it would redo lies closer to
+        # the set than 1e-4 pixel, where the pen is at full ink and the stripes faded to
+        # their mean, and the darkness changes by less than 1/mu per unit of mu anyway
         mu, gpx, work = self.sample_counts(k, mp.supersample)
 
         def dark(shift):
@@ -104,7 +108,7 @@ class ZoomRenderer:
         if self.trace is not None:
             self.trace.append(dict(frame=k, log10_width=log10_width(mp, k),
                                    max_iter=frame_budget(mp, k), computed=work[0],
-                                   skipped=work[1], origin=shift,
+                                   skipped=work[1], redone=work[2], origin=shift,
                                    seconds=time.perf_counter() - t0))
         return out
 
@@ -130,7 +134,7 @@ class ZoomRenderer:
     def _save_counts(self, k):
         from ..io.atomic import atomic_path
 
-        mu, _, _ = self.sample_counts(k, 1)
+        mu, _, _ = self.sample_counts(k, 1, redo=True)
         path = self.counts.path(k)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.save(f, counts_image(mu))

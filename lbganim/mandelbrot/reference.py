@@ -15,8 +15,10 @@ import numpy as np
 
 from ..errors import LbganimError
 
-#: extra bits beyond the pixel size carried by the reference orbit
-GUARD_BITS = 64
+#: extra bits beyond the pixel size carried by the reference orbit: its rounding moves every
+#: sample by about 2^-GUARD_BITS pixel, which must stay below 1e-6 in the count also where
+#: the count changes by 1e20 per pixel (a pixel centre 1e-20 pixel from the set)
+GUARD_BITS = 128
 
 
 def require_mpmath():
@@ -39,6 +41,9 @@ class ReferenceOrbit:
         The reference point ``C``, exact decimal strings.
     zr, zi : float64 (n_ref + 1,)
         ``Z_0 .. Z_{n_ref}``.
+    zr_lo, zi_lo : float64 (n_ref + 1,)
+        What rounding to float64 left off (``Z = zr + zr_lo`` to about 106 bits), for the
+        double-double redo of the samples float64 cannot place.
     n_ref : int
         The iteration at which ``|Z|`` passed the escape radius, or the budget it was
         computed to when it did not escape.
@@ -56,6 +61,8 @@ class ReferenceOrbit:
     escaped: bool
     n_bla: int
     prec: int
+    zr_lo: np.ndarray = None
+    zi_lo: np.ndarray = None
 
     def covers(self, center, prec, max_iter) -> bool:
         """Whether this orbit serves a view about ``center`` needing ``prec`` bits and
@@ -76,6 +83,8 @@ def reference_orbit(center, *, prec: int, max_iter: int, bailout2: float) -> Ref
     re_s, im_s = (str(v) for v in center)
     zr = np.zeros(max_iter + 1)
     zi = np.zeros(max_iter + 1)
+    zr_lo = np.zeros(max_iter + 1)
+    zi_lo = np.zeros(max_iter + 1)
     n_bla = None
     escaped = False
     n = max_iter
@@ -93,6 +102,8 @@ def reference_orbit(center, *, prec: int, max_iter: int, bailout2: float) -> Ref
             fy = float(y)
             zr[k] = fx
             zi[k] = fy
+            zr_lo[k] = float(x - fx)
+            zi_lo[k] = float(y - fy)
             m2 = fx * fx + fy * fy
             if n_bla is None and m2 > 4.0:
                 n_bla = k
@@ -103,7 +114,7 @@ def reference_orbit(center, *, prec: int, max_iter: int, bailout2: float) -> Ref
     if n_bla is None:
         n_bla = n
     return ReferenceOrbit((re_s, im_s), zr[: n + 1].copy(), zi[: n + 1].copy(), n, escaped,
-                          n_bla, int(prec))
+                          n_bla, int(prec), zr_lo[: n + 1].copy(), zi_lo[: n + 1].copy())
 
 
 def precision_bits(log2_step: float) -> int:
