@@ -349,6 +349,10 @@ class MandelbrotParams(ParamGroup):
     ink: float = option(0.6, lo=0.0, hi=1.0, help="darkness of the bands' cores")
     inside: float = option(1.0, lo=0.0, hi=1.0, help="darkness inside the set")
     line_px: float = option(1.5, lo=0.0, hi=16.0, help="width in pixels of the pen along the set's boundary")
+    workers: int | None = option(None, lo=1, hi=64,
+                                 help="processes that compute the counts of frames ahead (the "
+                                      "stippling stays one sequential shot; the frames are the "
+                                      "same as with 1)")
 
     def size(self) -> tuple[int, int]:
         try:

@@ -316,3 +316,32 @@ def test_deep_zoom_resumes_to_the_same_frames(tmp_path, monkeypatch):
         assert p.read_bytes() == (b / "dens" / p.name).read_bytes()
     # the exact decimal centre is in the saved config
     assert MIS[0][:80] in (a / "pts" / "config.toml").read_text()
+
+
+def test_workers_give_the_same_frames_and_resume(tmp_path):
+    def argv(d, *extra):
+        return ["mandelbrot", "--center", MIS[0][:80], MIS[1][:80], "--start-width", "1e-40",
+                "--zoom", "1.1", "--frames", "5", "--resolution", "48x27", "-q",
+                "--points-dir", str(d / "pts"), "--counts-out", str(d / "c") + "/", *extra]
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(argv(a)) == 0
+    assert main(argv(b, "--workers", "2")) == 0
+    names = sorted(p.name for p in (a / "pts").iterdir())
+    assert len([n for n in names if n.endswith(".npz")]) == 5
+    for sub in ("pts", "c"):
+        assert sorted(p.name for p in (b / sub).iterdir()) == sorted(p.name for p in (a / sub).iterdir())
+        for p in (a / sub).iterdir():
+            assert p.read_bytes() == (b / sub / p.name).read_bytes(), (sub, p.name)
+    # a render made with one worker count resumes with another (the frames are the same)
+    (b / "pts" / "frame_000004.npz").unlink()
+    (b / "pts" / "frame_000003.npz").unlink()
+    assert main(argv(b, "--workers", "3", "--resume")) == 0
+    for p in (a / "pts").iterdir():
+        assert p.read_bytes() == (b / "pts" / p.name).read_bytes(), p.name
+
+
+def test_workers_is_checked_against_its_range(capsys, tmp_path):
+    assert main(["mandelbrot", "-o", str(tmp_path / "x.mp4"), "-q", "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "workers" in err, err

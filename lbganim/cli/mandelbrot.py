@@ -66,7 +66,8 @@ def run(args) -> int:
                           (w, h), "the zoom", density_out=args.density_out)
     if args.resume and args.replace:
         raise LbganimError("give --resume or --replace, not both")
-    config = P.to_toml([mp, ap, sp, rp], header="lbganim mandelbrot")
+    # the worker count changes nothing in the frames: a render resumes with any
+    config = P.to_toml([mp.replace(workers=None), ap, sp, rp], header="lbganim mandelbrot")
     warmup()
     stats = render_animation(
         zoom_frames(mp, counts_out=args.counts_out), zoom_animator(mp, sp, ap), outputs, fps=mp.fps,

@@ -79,18 +79,25 @@ class ZoomRenderer:
         return deep_counts(view, ref, max_iter=max_iter, supersample=ss,
                            bailout2=ESCAPE_RADIUS ** 2, redo=redo)
 
-    def frame(self, k: int) -> np.ndarray:
-        """Darkness (float32 (H, W)) of frame ``k``; frames must come in order when the band
-        origin follows the view."""
+    def frame_inputs(self, k: int):
+        """Everything frame ``k`` needs computed, whatever came before it: ``(mu, gpx, work)``
+        of its samples and, with ``counts_out``, the pixel-centre counts (else None)."""
+        # the darkness needs no double-double redo: a sample it would redo lies closer to
+        # the set than 1e-4 pixel, where the pen is at full ink and the stripes faded to
+        # their mean, and the darkness changes by less than 1/mu per unit of mu anyway
+        samples = self.sample_counts(k, self.mp.supersample)
+        centres = self.sample_counts(k, 1, redo=True)[0] if self.counts is not None else None
+        return samples, centres
+
+    def frame(self, k: int, counts=None) -> np.ndarray:
+        """Darkness (float32 (H, W)) of frame ``k`` from its ``frame_inputs()`` (computed here when
+        None); frames must come in order when the band origin follows the view."""
         from ..kernels.perturbation import darkness_from_counts
 
         mp = self.mp
         w, h = self.size
         t0 = time.perf_counter()
-        # the darkness needs no double-double redo: a sample it would redo lies closer to
-        # the set than 1e-4 pixel, where the pen is at full ink and the stripes faded to
-        # their mean, and the darkness changes by less than 1/mu per unit of mu anyway
-        mu, gpx, work = self.sample_counts(k, mp.supersample)
+        (mu, gpx, work), centres = self.frame_inputs(k) if counts is None else counts
 
         def dark(shift):
             out = np.empty((h, w), dtype=np.float32)
@@ -104,7 +111,7 @@ class ZoomRenderer:
         out = dark(shift)
         self.prev_out = out
         if self.counts is not None:
-            self._save_counts(k)
+            self._save_counts(k, centres)
         if self.trace is not None:
             self.trace.append(dict(frame=k, log10_width=log10_width(mp, k),
                                    max_iter=frame_budget(mp, k), computed=work[0],
@@ -131,14 +138,31 @@ class ZoomRenderer:
             share *= 0.5
         return old
 
-    def _save_counts(self, k):
+    def _save_counts(self, k, mu):
         from ..io.atomic import atomic_path
 
-        mu, _, _ = self.sample_counts(k, 1, redo=True)
         path = self.counts.path(k)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.save(f, counts_image(mu))
 
     def frames(self):
-        for k in range(self.mp.frames):
-            yield k, self.frame(k)
+        """Yield (k, darkness) of every frame; with ``workers`` the counts of the frames
+        ahead are computed in that many processes (``lbganim.mandelbrot.ahead``)."""
+        from .ahead import ahead
+
+        jobs = [(self.mp, self.counts is not None, k) for k in range(self.mp.frames)]
+        for k, counts in enumerate(ahead(frame_counts, jobs, self.mp.workers or 1)):
+            yield k, self.frame(k, counts)
+
+
+_WORKER = {}
+
+
+def frame_counts(mp, with_centres: bool, k: int):
+    """``ZoomRenderer.frame_inputs(k)`` in a worker process (which keeps its renderer, and so its
+    reference orbit, from frame to frame)."""
+    r = _WORKER.get("renderer")
+    if r is None or r.mp != mp or (r.counts is not None) != with_centres:
+        r = ZoomRenderer(mp, counts_out="c/%06d.npy" if with_centres else None)
+        _WORKER["renderer"] = r
+    return r.frame_inputs(k)

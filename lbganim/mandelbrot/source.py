@@ -52,20 +52,26 @@ def zoom_frames(mp, counts_out=None, trace=None):
     """
     from .zoom import follows, is_deep
 
-    w, h = mp.size()
     if not (is_deep(mp) or follows(mp) or counts_out or trace is not None):
-        center = tuple(float(v) for v in mp.center)
-        start_width = float(mp.start_width)
-        for k in range(mp.frames):
-            view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=center,
-                             start_width=start_width)
-            rho = render_density(view, supersample=mp.supersample, start_width=start_width,
-                                 max_iter=(mp.max_iterations
-                                           or escape_budget(view.width, start_width, mp.escape_base)),
-                                 period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
-                                 line_px=mp.line_px)
-            yield k, rho
+        from .ahead import ahead
+
+        jobs = [(mp, k) for k in range(mp.frames)]
+        yield from enumerate(ahead(shallow_frame, jobs, mp.workers or 1))
         return
     from .frame import ZoomRenderer
 
     yield from ZoomRenderer(mp, counts_out=counts_out, trace=trace).frames()
+
+
+def shallow_frame(mp, k: int) -> np.ndarray:
+    """Darkness of frame ``k`` of a zoom that stays within float64 with the fixed band origin:
+    the float64 density kernel, exactly as always."""
+    w, h = mp.size()
+    center = tuple(float(v) for v in mp.center)
+    start_width = float(mp.start_width)
+    view = zoom_view(k, zoom=mp.zoom, out_w=w, out_h=h, center=center, start_width=start_width)
+    return render_density(view, supersample=mp.supersample, start_width=start_width,
+                          max_iter=(mp.max_iterations
+                                    or escape_budget(view.width, start_width, mp.escape_base)),
+                          period=mp.period, paper=mp.paper, ink=mp.ink, inside=mp.inside,
+                          line_px=mp.line_px)
