@@ -21,6 +21,7 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
 
     from ..mandelbrot import ESCAPE_RADIUS
     from ..mandelbrot.deep import DeepView, deep_counts
+    from ..mandelbrot.frame import DARKNESS_EPSILON
     from ..mandelbrot.places import MISIUREWICZ_24_1 as MIS
     from ..mandelbrot.reference import precision_bits, reference_orbit
     from ..mandelbrot.zoom import frame_budget
@@ -61,6 +62,8 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
         esc = mu[mu >= 0]
         row = dict(width=width, max_iter=max_iter, reference_s=t1 - t0, frame_s=t2 - t1,
                    frame_cpu_s=c2 - c1, redone=redone, counts_cpu_s=c3 - c2,
+                   darkness_cpu_s=c4 - c3,
+                   darkness_share_skipped=d_skipped / max(d_done + d_skipped, 1),
                    computed=done, skipped=skipped, share_skipped=skipped / max(done + skipped, 1),
                    mean_count=float(esc.mean()) if esc.size else float("nan"),
                    inside=float((mu < 0).mean()))
@@ -69,7 +72,9 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
               f"frame {row['frame_s']:6.2f} s ({row['frame_cpu_s']:.2f} s CPU), iterations "
               f"{done + skipped:.3e} ({row['share_skipped']:.1%} skipped), mean count "
               f"{row['mean_count']:.0f}, inside {row['inside']:.1%}; pixel-centre counts "
-              f"{row['counts_cpu_s']:.2f} s CPU, {redone} redone in double-double")
+              f"{row['counts_cpu_s']:.2f} s CPU, {redone} redone in double-double; the frame "
+              f"for its darkness {row['darkness_cpu_s']:.2f} s CPU "
+              f"({row['darkness_share_skipped']:.1%} skipped)")
     return rows
 
 

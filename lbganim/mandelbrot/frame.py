@@ -21,6 +21,12 @@ from .zoom import BandOrigin, follows, frame_budget, frame_width, log10_width
 
 #: how many times the band origin's step is halved before it stays put for a frame
 ORIGIN_HALVINGS = 4
+#: the bilinear skips' tolerance for a frame's darkness (its counts for --counts-out keep
+#: the default 2^-40 and the redo): at 1e-60 it skips 87 % of the iterations instead of
+#: 79 % (0.6 times the CPU), and the darkness changes by at most 2e-6 (measured on a
+#: 320x180 frame, supersample 2: counts within 1.3e-7 at the median, and the few samples
+#: under the boundary pen, whose darkness does not depend on their count, further off)
+DARKNESS_EPSILON = 2.0 ** -24
 
 
 def counts_image(mu: np.ndarray) -> np.ndarray:
@@ -64,7 +70,8 @@ class ZoomRenderer:
     def sample_counts(self, k: int, ss: int, redo: bool = False):
         """(mu, gpx, work) of frame ``k``'s samples (``ss`` per pixel side): smooth counts
         (-1 inside), gradients in output pixels, iterations (computed, skipped) and samples
-        redone in double-double (``redo``, see ``deep_counts``)."""
+        redone in double-double. ``redo``: the counts held to 1e-6 (``deep_counts``),
+        else those a darkness needs (``DARKNESS_EPSILON``, no redo)."""
         mp = self.mp
         w, h = self.size
         max_iter = frame_budget(mp, k)
@@ -77,7 +84,8 @@ class ZoomRenderer:
         view = DeepView(mp.center, frame_width(mp, k), w, h)
         ref = self._reference(view, max_iter)
         return deep_counts(view, ref, max_iter=max_iter, supersample=ss,
-                           bailout2=ESCAPE_RADIUS ** 2, redo=redo)
+                           bailout2=ESCAPE_RADIUS ** 2, redo=redo,
+                           epsilon=None if redo else DARKNESS_EPSILON)
 
     def frame_inputs(self, k: int):
         """Everything frame ``k`` needs computed, whatever came before it: ``(mu, gpx, work)``
