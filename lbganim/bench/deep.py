@@ -59,6 +59,11 @@ def run(widths=WIDTHS, resolution=(640, 360), supersample=2) -> list[dict]:
         # the pixel centres with the double-double redo, as --counts-out writes them
         _, _, (_, _, redone) = deep_counts(view, ref, max_iter=max_iter, bailout2=b2)
         c3 = time.process_time()
+        # the frame as the zoom's darkness takes it (looser skips)
+        _, _, (d_done, d_skipped, _) = deep_counts(view, ref, max_iter=max_iter,
+                                                   supersample=supersample, bailout2=b2,
+                                                   redo=False, epsilon=DARKNESS_EPSILON)
+        c4 = time.process_time()
         esc = mu[mu >= 0]
         row = dict(width=width, max_iter=max_iter, reference_s=t1 - t0, frame_s=t2 - t1,
                    frame_cpu_s=c2 - c1, redone=redone, counts_cpu_s=c3 - c2,
