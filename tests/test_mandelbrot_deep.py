@@ -345,3 +345,37 @@ def test_workers_is_checked_against_its_range(capsys, tmp_path):
     assert main(["mandelbrot", "-o", str(tmp_path / "x.mp4"), "-q", "--workers", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "workers" in err, err
+
+
+def test_ctrl_c_with_workers_stops_with_one_line(tmp_path):
+    """Ctrl-C (SIGINT to the whole process group) while workers compute frames ahead: exit
+    130 with the command's one line, the workers gone, the finished frames kept."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pts = tmp_path / "pts"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lbganim", "mandelbrot", "--center", MIS[0][:60], MIS[1][:60],
+         "--start-width", "1e-30", "--frames", "200", "--resolution", "96x54", "--workers", "2",
+         "-q", "--points-dir", str(pts)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 180
+    while not list(pts.glob("frame_*.npz")):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    err = proc.communicate(timeout=90)[1]
+    assert proc.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    deadline = time.monotonic() + 30
+    while True:  # the workers are terminated; the kernel may take a moment to reap them
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < deadline, "workers left behind"
+        time.sleep(0.1)
+    assert list(pts.glob("frame_*.npz"))

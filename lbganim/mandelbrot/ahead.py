@@ -16,6 +16,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 
 #: frames in flight per worker
 LOOKAHEAD = 2
@@ -37,6 +38,12 @@ def ahead(fn, jobs, workers: int):
         for job in jobs:
             yield fn(*job)
         return
+    # the resource tracker unlinks the semaphores of a pool a Ctrl-C terminated; it would
+    # also warn of them, a second line after the stop's one (it takes its warning filters
+    # from the interpreter's -W flags, sys.warnoptions, when it starts)
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    if quiet not in sys.warnoptions:
+        sys.warnoptions.append(quiet)
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     ctx = multiprocessing.get_context(method)
     threads = max(1, (os.cpu_count() or 1) // workers)
