@@ -98,8 +98,8 @@ class ZoomRenderer:
         return samples, centres
 
     def frame(self, k: int, counts=None) -> np.ndarray:
-        """Darkness (float32 (H, W)) of frame ``k`` from its ``frame_inputs()`` (computed here when
-        None); frames must come in order when the band origin follows the view."""
+        """Darkness (float32 (H, W)) of frame ``k`` from its ``frame_inputs()`` (computed here
+        when None); frames must come in order when the band origin follows the view."""
         from ..kernels.perturbation import darkness_from_counts
 
         mp = self.mp
@@ -158,8 +158,13 @@ class ZoomRenderer:
         ahead are computed in that many processes (``lbganim.mandelbrot.ahead``)."""
         from .ahead import ahead
 
+        workers = self.mp.workers or 1
+        if workers <= 1:
+            for k in range(self.mp.frames):
+                yield k, self.frame(k)
+            return
         jobs = [(self.mp, self.counts is not None, k) for k in range(self.mp.frames)]
-        for k, counts in enumerate(ahead(frame_counts, jobs, self.mp.workers or 1)):
+        for k, counts in enumerate(ahead(frame_counts, jobs, workers)):
             yield k, self.frame(k, counts)
 
 
@@ -167,8 +172,8 @@ _WORKER = {}
 
 
 def frame_counts(mp, with_centres: bool, k: int):
-    """``ZoomRenderer.frame_inputs(k)`` in a worker process (which keeps its renderer, and so its
-    reference orbit, from frame to frame)."""
+    """``ZoomRenderer.frame_inputs(k)`` in a worker process (which keeps its renderer, and so
+    its reference orbit, from frame to frame)."""
     r = _WORKER.get("renderer")
     if r is None or r.mp != mp or (r.counts is not None) != with_centres:
         r = ZoomRenderer(mp, counts_out="c/%06d.npy" if with_centres else None)
