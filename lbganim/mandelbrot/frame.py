@@ -21,6 +21,12 @@ from .zoom import BandOrigin, follows, frame_budget, frame_width, log10_width
 
 #: how many times the band origin's step is halved before it stays put for a frame
 ORIGIN_HALVINGS = 4
+#: the bilinear skips' tolerance for a frame's darkness (its counts for --counts-out keep
+#: the default 2^-40 and the redo): at 1e-60 it skips 87 % of the iterations instead of
+#: 79 % (0.6 times the CPU), and the darkness changes by at most 2e-6 (measured on a
+#: 320x180 frame, supersample 2: counts within 1.3e-7 at the median, and the few samples
+#: under the boundary pen, whose darkness does not depend on their count, further off)
+DARKNESS_EPSILON = 2.0 ** -24
 
 
 def counts_image(mu: np.ndarray) -> np.ndarray:
@@ -61,9 +67,11 @@ class ZoomRenderer:
                                        bailout2=ESCAPE_RADIUS ** 2)
         return self.ref
 
-    def sample_counts(self, k: int, ss: int):
+    def sample_counts(self, k: int, ss: int, redo: bool = False):
         """(mu, gpx, work) of frame ``k``'s samples (``ss`` per pixel side): smooth counts
-        (-1 inside), gradients in output pixels, iterations (computed, skipped)."""
+        (-1 inside), gradients in output pixels, iterations (computed, skipped) and samples
+        redone in double-double. ``redo``: the counts held to 1e-6 (``deep_counts``),
+        else those a darkness needs (``DARKNESS_EPSILON``, no redo)."""
         mp = self.mp
         w, h = self.size
         max_iter = frame_budget(mp, k)
@@ -72,21 +80,32 @@ class ZoomRenderer:
             cre, cim = (float(v) for v in mp.center)
             view = MandelbrotView(cre, cim, width, w * ss, h * ss)
             mu, grad = smooth_counts(view, max_iter=max_iter)
-            return mu, grad * (width / w), (None, None)
+            return mu, grad * (width / w), (None, None, 0)
         view = DeepView(mp.center, frame_width(mp, k), w, h)
         ref = self._reference(view, max_iter)
         return deep_counts(view, ref, max_iter=max_iter, supersample=ss,
-                           bailout2=ESCAPE_RADIUS ** 2)
+                           bailout2=ESCAPE_RADIUS ** 2, redo=redo,
+                           epsilon=None if redo else DARKNESS_EPSILON)
 
-    def frame(self, k: int) -> np.ndarray:
-        """Darkness (float32 (H, W)) of frame ``k``; frames must come in order when the band
-        origin follows the view."""
+    def frame_inputs(self, k: int):
+        """Everything frame ``k`` needs computed, whatever came before it: ``(mu, gpx, work)``
+        of its samples and, with ``counts_out``, the pixel-centre counts (else None)."""
+        # the darkness needs no double-double redo: a sample it would redo lies closer to
+        # the set than 1e-4 pixel, where the pen is at full ink and the stripes faded to
+        # their mean, and the darkness changes by less than 1/mu per unit of mu anyway
+        samples = self.sample_counts(k, self.mp.supersample)
+        centres = self.sample_counts(k, 1, redo=True)[0] if self.counts is not None else None
+        return samples, centres
+
+    def frame(self, k: int, counts=None) -> np.ndarray:
+        """Darkness (float32 (H, W)) of frame ``k`` from its ``frame_inputs()`` (computed here
+        when None); frames must come in order when the band origin follows the view."""
         from ..kernels.perturbation import darkness_from_counts
 
         mp = self.mp
         w, h = self.size
         t0 = time.perf_counter()
-        mu, gpx, work = self.sample_counts(k, mp.supersample)
+        (mu, gpx, work), centres = self.frame_inputs(k) if counts is None else counts
 
         def dark(shift):
             out = np.empty((h, w), dtype=np.float32)
@@ -100,11 +119,11 @@ class ZoomRenderer:
         out = dark(shift)
         self.prev_out = out
         if self.counts is not None:
-            self._save_counts(k)
+            self._save_counts(k, centres)
         if self.trace is not None:
             self.trace.append(dict(frame=k, log10_width=log10_width(mp, k),
                                    max_iter=frame_budget(mp, k), computed=work[0],
-                                   skipped=work[1], origin=shift,
+                                   skipped=work[1], redone=work[2], origin=shift,
                                    seconds=time.perf_counter() - t0))
         return out
 
@@ -127,14 +146,36 @@ class ZoomRenderer:
             share *= 0.5
         return old
 
-    def _save_counts(self, k):
+    def _save_counts(self, k, mu):
         from ..io.atomic import atomic_path
 
-        mu, _, _ = self.sample_counts(k, 1)
         path = self.counts.path(k)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.save(f, counts_image(mu))
 
     def frames(self):
-        for k in range(self.mp.frames):
-            yield k, self.frame(k)
+        """Yield (k, darkness) of every frame; with ``workers`` the counts of the frames
+        ahead are computed in that many processes (``lbganim.mandelbrot.ahead``)."""
+        from .ahead import ahead
+
+        workers = self.mp.workers or 1
+        if workers <= 1:
+            for k in range(self.mp.frames):
+                yield k, self.frame(k)
+            return
+        jobs = [(self.mp, self.counts is not None, k) for k in range(self.mp.frames)]
+        for k, counts in enumerate(ahead(frame_counts, jobs, workers)):
+            yield k, self.frame(k, counts)
+
+
+_WORKER = {}
+
+
+def frame_counts(mp, with_centres: bool, k: int):
+    """``ZoomRenderer.frame_inputs(k)`` in a worker process (which keeps its renderer, and so
+    its reference orbit, from frame to frame)."""
+    r = _WORKER.get("renderer")
+    if r is None or r.mp != mp or (r.counts is not None) != with_centres:
+        r = ZoomRenderer(mp, counts_out="c/%06d.npy" if with_centres else None)
+        _WORKER["renderer"] = r
+    return r.frame_inputs(k)
