@@ -398,6 +398,35 @@ def test_finished_set_is_relaxed(hopper_small):
     assert (nearest_distance(st.xy) / np.sqrt(stats[:, V.AREA])).min() < 0.45
 
 
+@pytest.mark.parametrize("case", ["constant", "greyscale", "zeros"])
+def test_run_without_final_cells_gives_the_same_points(hopper_small, case):
+    """run(final_cells=False) (the image command's) skips the statistics pass of the final
+    points only where it cannot change them: the same points, ids and sizes as run(), one
+    pass fewer for constant dots on a positive density, the pass kept otherwise."""
+    rho = hopper_small.copy()
+    kw = dict(size=3.0)
+    if case == "greyscale":
+        kw = dict(size_model="greyscale", size_min=2.5, size_max=4.0)
+    elif case == "zeros":
+        rho[:, :20] = 0.0  # a cell over the blank strip could hold no ink
+    p = StippleParams(**kw)
+    a, b = Stippler(rho, p), Stippler(rho, p)
+    ra, rb = a.run(), b.run(final_cells=False)
+    assert same(ra, rb)
+    np.testing.assert_array_equal(ra.diameter, rb.diameter)
+    assert ra.next_id == rb.next_id and ra.history == rb.history
+    skipped = a.cells_computed - b.cells_computed
+    assert skipped == (len(ra) if case == "constant" else 0)
+    if case == "constant":
+        # the cells of the last relaxation, before its move: the same mean (the cells
+        # partition the same ink among the same dots), each close to its final cell
+        assert float(np.mean(rb.mass_ratio)) == pytest.approx(float(np.mean(ra.mass_ratio)), abs=1e-9)
+        diff = np.abs(rb.mass_ratio - ra.mass_ratio)
+        assert np.median(diff) < 0.02 and np.percentile(diff, 95) < 0.06
+    else:
+        np.testing.assert_array_equal(ra.mass_ratio, rb.mass_ratio)
+
+
 # -- unusual valid input ---------------------------------------------------------------------
 def inside(res):
     return (np.all(res.xy >= 0) and np.all(res.xy[:, 0] <= res.width)

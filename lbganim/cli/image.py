@@ -77,7 +77,8 @@ def run(args) -> int:
     warmup()
     st = Stippler(rho, sp, size_map=smap)
     bar = _progress(args, sp)
-    res = st.run(callback=bar.update if bar else None)
+    # the outputs hold points, ids and sizes only: no statistics pass over the final points
+    res = st.run(callback=bar.update if bar else None, final_cells=False)
     if bar:
         bar.close()
     from ..io.transaction import Transaction

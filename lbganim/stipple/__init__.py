@@ -451,7 +451,7 @@ class Stippler:
             callback(self)
         return len(self.xy) - n
 
-    def run(self, *, callback=None) -> Result:
+    def run(self, *, callback=None, final_cells: bool = True) -> Result:
         """From the current points (or one random point) to a finished set.
 
         LBG iterations until converged, refine and settle iterations (:meth:`refine`);
@@ -459,6 +459,11 @@ class Stippler:
         the count is made exact; otherwise with ``params.balance`` the count is balanced
         against the tone; finally ``params.relax_iterations`` relaxation-only iterations,
         so no split pair is left unrelaxed.
+
+        ``final_cells`` False: for a caller that needs only the points, ids and diameters,
+        skip the statistics pass of the final points where it cannot change them (see
+        :meth:`_final_cells_needed`); the result's ``mass_ratio`` is then that of the
+        cells of the last relaxation iteration, before its move.
         """
         p = self.params
         if not p.points:
@@ -478,7 +483,22 @@ class Stippler:
             if p.balance:
                 self.balance(callback=callback)
         self.relax(p.relax_iterations, callback=callback)
-        return self.result()
+        return self.result(fresh=final_cells or self._final_cells_needed())
+
+    def _final_cells_needed(self) -> bool:
+        """Whether the final points' cells can change the result's points or diameters.
+
+        They cannot when the last iteration only moved points (a relaxation: no split
+        child inherited its parent's cell), dots have one size (the constant model: the
+        size is not read from the cell) and the density is positive everywhere (every
+        cell has ink, so the final pass would drop no point)."""
+        h = self.history
+        return not (len(h) and h.lower[-1] == 0.0 and math.isinf(h.upper[-1])
+                    and h.splits[-1] == 0 and h.removals[-1] == 0
+                    and self.params.size_model == "constant" and self.active is None
+                    and getattr(self, "last_diameter", None) is not None
+                    and len(self.last_diameter) == len(self.xy)
+                    and float(self.rho.min()) > 0.0)
 
     def _reach_count(self, target: int, callback):
         """Scale the dot size until LBG lands near ``target``, then make it exact (4.1)."""
