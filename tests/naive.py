@@ -199,3 +199,50 @@ def smooth_count_mp(cre, cim, max_iter, prec, radius=256.0):
             if m2 > r2:
                 return n, n + 1.0 - math.log2(float(mpmath.log(m2)) / 2.0)
     return max_iter + 1, -1.0
+
+
+# -- the regional tone of an animation frame (lbganim.video.tone) --------------------------------
+def _corners(xy, sx, sy, gw, gh):
+    """Bilinear weights of points on a coarse grid whose cell (i, j) is centred at
+    ((j + 0.5) sx, (i + 0.5) sy): four (flat index, weight) pairs per point."""
+    u = xy[:, 0] / sx - 0.5
+    v = xy[:, 1] / sy - 0.5
+    j0 = np.floor(u)
+    i0 = np.floor(v)
+    fu = u - j0
+    fv = v - i0
+    j0 = j0.astype(np.int64)
+    i0 = i0.astype(np.int64)
+    out = []
+    for di, dj, wgt in ((0, 0, (1 - fu) * (1 - fv)), (0, 1, fu * (1 - fv)),
+                        (1, 0, (1 - fu) * fv), (1, 1, fu * fv)):
+        i = np.clip(i0 + di, 0, gh - 1)
+        j = np.clip(j0 + dj, 0, gw - 1)
+        out.append((i * gw + j, wgt))
+    return out
+
+
+def regional_ratio(xy, mass, ink, width, height, sigma):
+    """Blurred mass over blurred ink at each point, in numpy (bincount splat, gather)."""
+    import math
+
+    import cv2
+
+    n = len(xy)
+    if n == 0:
+        return np.zeros(0)
+    block = max(1.0, sigma / 3.0)
+    gw = max(1, int(math.ceil(width / block)))
+    gh = max(1, int(math.ceil(height / block)))
+    sx, sy = width / gw, height / gh
+    corners = _corners(np.asarray(xy, np.float64), sx, sy, gw, gh)
+    grids = []
+    for values in (mass, ink):
+        g = np.zeros(gw * gh)
+        for idx, wgt in corners:
+            g += np.bincount(idx, weights=wgt * values, minlength=gw * gh)
+        g = cv2.GaussianBlur(g.reshape(gh, gw), (0, 0), sigma / block,
+                             borderType=cv2.BORDER_REFLECT).ravel()
+        grids.append(sum(g[idx] * wgt for idx, wgt in corners))
+    m, k = grids
+    return m / np.maximum(k, 1e-12)

@@ -66,6 +66,22 @@ def test_regional_ratio_known_answers(rng):
     assert np.allclose(r[xy[:, 0] < 30], 2.0, atol=0.02) and np.allclose(r[xy[:, 0] > 70], 1.0, atol=0.02)
 
 
+def test_regional_ratio_kernels_equal_the_numpy_splat_bit_for_bit(rng):
+    import naive
+
+    # points outside the grid's first and last cell centres (clipped corners), on cell
+    # centres and borders, and a dense random set
+    xy = np.concatenate([rng.random((3000, 2)) * (317, 203), [[0.0, 0.0], [317.0, 203.0], [0.5, 202.9],
+                                                             [158.5, 101.5], [316.99, 0.01]]])
+    mass = rng.random(len(xy)) * 20.0
+    dots = rng.random(len(xy)) * 15.0 + 1.0
+    want = naive.regional_ratio(xy, mass, dots, 317, 203, 7.3)
+    assert np.array_equal(regional_ratio(xy, mass, dots, 317, 203, 7.3), want)
+    which = np.flatnonzero(rng.random(len(xy)) < 0.1)
+    assert np.array_equal(regional_ratio(xy, mass, dots, 317, 203, 7.3, which), want[which])
+    assert regional_ratio(xy, mass, dots, 317, 203, 7.3, which[:0]).shape == (0,)
+
+
 def test_tone_decisions_only_outside_the_tolerance():
     n = 4000
     ids = np.arange(n, dtype=np.int64)

@@ -15,5 +15,7 @@ FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 #: serial kernel
 jit = functools.partial(numba.njit, cache=True, nogil=True, fastmath=FASTMATH)
+#: serial kernel in IEEE arithmetic (no fastmath), for sums that must equal numpy's bit for bit
+jit_exact = functools.partial(numba.njit, cache=True, nogil=True)
 #: parallel kernel (``numba.prange`` inside)
 pjit = functools.partial(numba.njit, cache=True, nogil=True, fastmath=FASTMATH, parallel=True)

@@ -1,11 +1,75 @@
-"""Kernels of an animation frame's tone rule: the tone-driven split/remove decisions.
+"""Kernels of an animation frame's tone rule: the regional tone's splat and gather, and the
+tone-driven split/remove decisions.
 
 (An active set's cell statistics are :func:`lbganim.kernels.voronoi.cell_stats_cached`
 with the active sites as its ``visit`` list: the cells of the whole point set, bit-identical
 to the same cells of a full pass.)
 """
-from ._jit import jit
+import numpy as np
+
+from ._jit import jit, jit_exact
 from .lbg import KEEP, REMOVE, SPLIT, _hash01
+
+
+@jit_exact
+def _corner(x, y, sx, sy, gw, gh, k):
+    """Corner ``k`` (0..3: (0, 0), (0, 1), (1, 0), (1, 1) in (row, column)) of the bilinear
+    weights of (x, y) on a grid whose cell (i, j) is centred at ((j + 0.5) sx, (i + 0.5) sy):
+    (flat index, weight), in the operations of numpy's bilinear splat (``tests/naive.py``)."""
+    u = x / sx - 0.5
+    v = y / sy - 0.5
+    j0 = np.floor(u)
+    i0 = np.floor(v)
+    fu = u - j0
+    fv = v - i0
+    di = k // 2
+    dj = k % 2
+    if k == 0:
+        w = (1 - fu) * (1 - fv)
+    elif k == 1:
+        w = fu * (1 - fv)
+    elif k == 2:
+        w = (1 - fu) * fv
+    else:
+        w = fu * fv
+    i = min(max(int(i0) + di, 0), gh - 1)
+    j = min(max(int(j0) + dj, 0), gw - 1)
+    return i * gw + j, w
+
+
+@jit_exact
+def splat_bilinear(xy, values, sx, sy, gw, gh, out):
+    """``out`` (gh * gw,) float64, written: the points' ``values`` spread on the grid by
+    their bilinear weights; the sums of ``numpy.bincount`` per corner, added corner by
+    corner, so bit for bit the grid the numpy code made."""
+    n = xy.shape[0]
+    part = np.zeros(out.shape[0])
+    for q in range(out.shape[0]):
+        out[q] = 0.0
+    for k in range(4):
+        for q in range(part.shape[0]):
+            part[q] = 0.0
+        for p in range(n):
+            idx, w = _corner(xy[p, 0], xy[p, 1], sx, sy, gw, gh, k)
+            part[idx] += w * values[p]
+        for q in range(out.shape[0]):
+            out[q] += part[q]
+
+
+@jit_exact
+def gather_bilinear(grid, xy, which, sx, sy, gw, gh, out):
+    """``out[m]`` (float64), written: ``grid`` (gh * gw,) read bilinearly at point
+    ``which[m]`` of ``xy``, the corners summed in order."""
+    for m in range(which.shape[0]):
+        p = which[m]
+        acc = 0.0
+        for k in range(4):
+            idx, w = _corner(xy[p, 0], xy[p, 1], sx, sy, gw, gh, k)
+            if k == 0:
+                acc = grid[idx] * w
+            else:
+                acc += grid[idx] * w
+        out[m] = acc
 
 
 @jit

@@ -459,7 +459,7 @@ class Animator:
             mass[act] = stats[:, MASS]
             dots[act] = target
             sigma = ap.tone_radius * math.sqrt(st.width * st.height / max(n, 1))
-            regional = regional_ratio(st.xy, mass, dots, st.width, st.height, sigma)[act]
+            regional = regional_ratio(st.xy, mass, dots, st.width, st.height, sigma, np.flatnonzero(act))
             tone_decide(decision, np.ascontiguousarray(stats[:, MASS] / target), regional,
                         np.ascontiguousarray(ids), int(self.sp.seed), int(st.step_counter),
                         float(ap.tone_tolerance), float(ap.tone_gain))

@@ -14,51 +14,40 @@ import math
 import numpy as np
 
 
-def _corners(xy, sx, sy, gw, gh):
-    """Bilinear weights of points on a coarse grid whose cell (i, j) is centred at
-    ((j + 0.5) sx, (i + 0.5) sy): four (flat index, weight) pairs per point."""
-    u = xy[:, 0] / sx - 0.5
-    v = xy[:, 1] / sy - 0.5
-    j0 = np.floor(u)
-    i0 = np.floor(v)
-    fu = u - j0
-    fv = v - i0
-    j0 = j0.astype(np.int64)
-    i0 = i0.astype(np.int64)
-    out = []
-    for di, dj, wgt in ((0, 0, (1 - fu) * (1 - fv)), (0, 1, fu * (1 - fv)),
-                        (1, 0, (1 - fu) * fv), (1, 1, fu * fv)):
-        i = np.clip(i0 + di, 0, gh - 1)
-        j = np.clip(j0 + dj, 0, gw - 1)
-        out.append((i * gw + j, wgt))
-    return out
-
-
-def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float) -> np.ndarray:
-    """float64 (N,): blurred mass over blurred ink at each point.
+def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=None) -> np.ndarray:
+    """float64 (N,) or (len(which),): blurred mass over blurred ink at each point (at the
+    points ``which``, int indices, where given: an active set's).
 
     Parameters
     ----------
     xy : float64 (N, 2) cell sites; mass, ink : float64 (N,) each cell's mass and its
         dot's ink (pixel^2 units); sigma : the blur in pixels (a few dot spacings).
+
+    The splat and the gather are kernels (:mod:`lbganim.kernels.active`) with the same
+    sums as a splat of each corner's weights with ``numpy.bincount``; the gather reads only the points
+    asked for, so an iteration over a few active cells does not read the others.
     """
     import cv2
 
+    from ..kernels.active import gather_bilinear, splat_bilinear
+
     n = len(xy)
-    if n == 0:
-        return np.zeros(0)
+    which = np.arange(n, dtype=np.int64) if which is None else np.ascontiguousarray(which, np.int64)
+    if n == 0 or len(which) == 0:
+        return np.zeros(len(which))
     block = max(1.0, sigma / 3.0)  # the blur spans three grid cells: smooth enough
     gw = max(1, int(math.ceil(width / block)))
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh
-    corners = _corners(np.asarray(xy, np.float64), sx, sy, gw, gh)
+    xy = np.ascontiguousarray(xy, np.float64)
     grids = []
     for values in (mass, ink):
-        g = np.zeros(gw * gh)
-        for idx, wgt in corners:
-            g += np.bincount(idx, weights=wgt * values, minlength=gw * gh)
+        g = np.empty(gw * gh)
+        splat_bilinear(xy, np.ascontiguousarray(values, np.float64), sx, sy, gw, gh, g)
         g = cv2.GaussianBlur(g.reshape(gh, gw), (0, 0), sigma / block,
                              borderType=cv2.BORDER_REFLECT).ravel()
-        grids.append(sum(g[idx] * wgt for idx, wgt in corners))
+        out = np.empty(len(which))
+        gather_bilinear(g, xy, which, sx, sy, gw, gh, out)
+        grids.append(out)
     m, k = grids
     return m / np.maximum(k, 1e-12)
