@@ -90,9 +90,10 @@ def test_each_layer_carries_its_darkness(rng):
     rgb = (rgb - rgb.min()) / np.ptp(rgb)
     for overlap in (False, True):
         res = _stipple(rgb, colors="cmyk", overlap=overlap)
-        for r, cov in zip(res.layers, res.coverage):
+        floors = C.ink_floors(C.ColourParams(colors="cmyk"), DensityParams(epsilon=0.002))
+        for r, cov, floor in zip(res.layers, res.coverage, floors):
             rho = C.compensate(cov) if overlap else cov
-            mass = np.maximum(rho, 0.002 / 4).sum()  # the floor is shared by the 4 inks
+            mass = np.maximum(rho, np.float32(floor)).sum()  # black's floor, the colour inks' tokens
             assert ink(r.diameter).sum() == pytest.approx(mass, rel=0.03)
 
 

@@ -7,7 +7,7 @@
 """
 from .separation import (  # noqa: F401
     CMYK, ColourParams, parse_palette, srgb_to_linear, linear_to_srgb, lab, ciede2000,
-    separate_cmyk, separate, PaletteTable, coverages, ink_darkness, compensate, reflectance,
+    separate_cmyk, separate, PaletteTable, coverages, ink_darkness, ink_floors, floor_ink, compensate, reflectance,
     GAMUT_WARN, gamut_error, gamut_warning, _rgb)
 from .still import (  # noqa: F401
     dot_coverage, render, ColourResult, ink_params, stipple_colour, relax_classes, quality, blur_sigma, photo_error,

@@ -245,18 +245,48 @@ def coverages(rgb, params: ColourParams, table: PaletteTable | None = None) -> n
     return separate(rgb, parse_palette(",".join(c for _, c in params.inks())), ink_cost=params.ink_cost)
 
 
-def ink_darkness(coverage, cparams: ColourParams, dparams) -> np.ndarray:
-    """The darkness map (float32 (H, W), C-contiguous) an ink's coverage is stippled over:
-    raised to the density gamma, through the overlap curve (:func:`compensate`) and
-    floored at the density epsilon shared by the inks.
+#: share of the density floor each ink other than the floor's ink keeps (all of them
+#: together at most :data:`TOKEN_FLOOR_TOTAL`): enough to keep its cells bounded where
+#: it has nothing to print, few enough that white paper's floor dots are the floor ink's.
+TOKEN_FLOOR = 0.01
+TOKEN_FLOOR_TOTAL = 0.1
 
-    The floor keeps every cell bounded where an ink has nothing to print; shared by the
-    K inks, white paper gets as many floor dots as a black stipple's, not K times as many
-    (with CMYK's grey replacement, light neutral areas are black alone: a whole epsilon
-    per colour ink there was a speckle of cyan, magenta and yellow dots)."""
+
+def floor_ink(cparams: ColourParams) -> int:
+    """Index of the ink that carries the density floor: the darkest, lowest luminance
+    (CIE Y of its linear sRGB colour), ties to the least chroma (CIE L*a*b*), then to
+    the first; black in CMYK."""
+    cols = parse_palette(",".join(c for _, c in cparams.inks()))
+    lin = srgb_to_linear(cols)
+    y = lin @ np.array([0.2126729, 0.7151522, 0.0721750])
+    ab = lab(lin)[:, 1:]
+    chroma = np.hypot(ab[:, 0], ab[:, 1])
+    return int(np.lexsort((np.arange(len(cols)), np.round(chroma, 9), np.round(y, 12)))[0])
+
+
+def ink_floors(cparams: ColourParams, dparams) -> np.ndarray:
+    """float64 (K,) darkness floor of each ink, summing to the density epsilon: each
+    ink but :func:`floor_ink`'s keeps ``TOKEN_FLOOR`` of it (at most
+    ``TOKEN_FLOOR_TOTAL`` over them all), the floor ink the rest."""
+    k = len(cparams.inks())
+    token = min(TOKEN_FLOOR, TOKEN_FLOOR_TOTAL / (k - 1)) if k > 1 else 0.0
+    out = np.full(k, dparams.epsilon * token)
+    out[floor_ink(cparams)] = dparams.epsilon * (1.0 - token * (k - 1))
+    return out
+
+
+def ink_darkness(coverage, cparams: ColourParams, dparams, k: int) -> np.ndarray:
+    """The darkness map (float32 (H, W), C-contiguous) ink ``k``'s coverage is stippled
+    over: raised to the density gamma, through the overlap curve (:func:`compensate`) and
+    floored at its share of the density epsilon (:func:`ink_floors`).
+
+    The floor keeps every cell bounded where an ink has nothing to print. White paper
+    gets the floor dots of one black stipple, nearly all in the darkest ink: one floor
+    per ink was a speckle of every colour, and even an equal share of one floor made
+    three quarters of a CMYK stipple's dots on white paper cyan, magenta and yellow."""
     rho = np.power(coverage, np.float32(dparams.gamma)) if dparams.gamma != 1.0 else coverage
     rho = compensate(rho) if cparams.overlap else rho
-    floor = np.float32(dparams.epsilon / len(cparams.inks()))
+    floor = np.float32(ink_floors(cparams, dparams)[k])
     return np.ascontiguousarray(np.maximum(rho, floor), dtype=np.float32)
 
 

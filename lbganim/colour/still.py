@@ -70,8 +70,9 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
                    size_map=None, callback=None) -> ColourResult:
     """Stipple an RGB image: separate into ink coverages, one LBG stipple per ink.
 
-    Each layer is a :class:`~lbganim.stipple.Stippler` run over its coverage (floored at
-    the density epsilon, raised to the density gamma) with its own seed. A dot count
+    Each layer is a :class:`~lbganim.stipple.Stippler` run over its coverage (raised to the
+    density gamma, floored at its share of the density epsilon, :func:`~.separation.ink_floors`)
+    with its own seed. A dot count
     (``sparams.points``) is the total over the inks, split by :func:`ink_points`;
     ``size_map`` float32 (H, W) is the 'map' size model's map, shared by every ink.
     """
@@ -85,7 +86,7 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
     rgb = to_rgb(image)
     cov = coverages(rgb, cparams)
     names, colours = zip(*cparams.inks())
-    rho = [ink_darkness(a, cparams, dparams) for a in cov]
+    rho = [ink_darkness(a, cparams, dparams, k) for k, a in enumerate(cov)]
     counts = ink_points(sparams.points, [r.sum(dtype=np.float64) for r in rho]) \
         if sparams.points else [0] * len(rho)
     if sparams.size_model == "map" and size_map is None:

@@ -92,7 +92,7 @@ class ColourAnimator:
         from ..io.image import grey_u8
 
         cov = coverages(to_rgb(frame), self.cp, self.table)
-        rho = np.stack([ink_darkness(c, self.cp, self.dp) for c in cov])
+        rho = np.stack([ink_darkness(c, self.cp, self.dp, k) for k, c in enumerate(cov)])
         return rho, grey_u8(frame)
 
     def frame(self, index: int, frame=None, *, prepared=None, cut: bool | None = None):

@@ -126,7 +126,7 @@ def colour_picture(path: str, rgb, dp, sp, cp) -> Picture:
     if dp.invert:
         raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
     names, colours = zip(*cp.inks())
-    rho = [ink_darkness(a, cp, dp) for a in coverages(rgb, cp)]
+    rho = [ink_darkness(a, cp, dp, k) for k, a in enumerate(coverages(rgb, cp))]
     counts = ink_points(sp.points, [r.sum(dtype=np.float64) for r in rho]) if sp.points else [0] * len(rho)
     h, w = rho[0].shape
     for r, n, name in zip(rho, counts, names):
