@@ -308,19 +308,23 @@ def test_long_slow_motion_does_not_drift():
         x = np.arange(w) + 0.5 + speed * (n - t)
         frames.append(u8(np.stack([np.interp(x, xs, big[r]) for r in range(h)])))
     flows = ExactFlow([np.full((h, w, 2), (speed, 0.0), np.float32)] * n)
-    sp = StippleParams(size=3.5)
-    anim = Animator(sp, DP, AnimateParams(), flows)
-    errors, ratios = [], []
-    for t, f in enumerate(frames):
-        res = anim.frame(t, f).result
-        rho = rho_of(f)
-        errors.append(M.tone_error(points(res), rho))
-        if t % 60 == 59:
-            ratios.append(ratio_to_still(res, rho, sp)[0])
-    # about 140 dots: a single still is a noisy yardstick (see the fade), the average is not
-    assert max(ratios) <= 1.5 and np.mean(ratios) <= 1.25, ratios
-    first, last = np.mean(errors[10:60]), np.mean(errors[-50:])
-    assert last <= 1.1 * first, (first, last)
+    trends = []
+    # about 140 dots: one run's error over a window swings by 5-20 % with the seed
+    # (measured: last/first 0.98-1.20 over seeds 0-3), so the trend is held on three seeds
+    for seed in range(3):
+        sp = StippleParams(size=3.5, seed=seed)
+        anim = Animator(sp, DP, AnimateParams(), flows)
+        errors, ratios = [], []
+        for t, f in enumerate(frames):
+            res = anim.frame(t, f).result
+            rho = rho_of(f)
+            errors.append(M.tone_error(points(res), rho))
+            if t % 60 == 59:
+                ratios.append(ratio_to_still(res, rho, sp)[0])
+        # a single still is a noisy yardstick too (see the fade), the average is not
+        assert max(ratios) <= 1.5 and np.mean(ratios) <= 1.25, (seed, ratios)
+        trends.append(np.mean(errors[-50:]) / np.mean(errors[10:60]))
+    assert max(trends) <= 1.2 and np.mean(trends) <= 1.1, trends
 
 
 

@@ -315,10 +315,15 @@ class Stippler:
         if len(act) != len(self.xy) or self.last_diameter is None or len(self.last_diameter) != len(act):
             raise LbganimError("an active set needs one flag and one known diameter per point")
         pool = self._pool if self._pool is not None and len(self._pool) == len(act) else act
+        rest_of_pool = None
         if balance_to is not None:
-            # a balancing iteration sees every cell of the set it began with, the settled
-            # ones too: the count is balanced against the tone of the whole set
-            act = self.active = pool
+            # a balancing iteration balances the count against the tone of every cell of
+            # the set it began with: the cells settled since (not computed again) count
+            # with the mass/ink ratio they had, keep their dots, and the active cells'
+            # splits and removals make up the difference (recomputing the settled ones
+            # cost a quarter of a frame's cells on camera motion, for the same tone)
+            settled = pool & ~act
+            rest_of_pool = (float(self.last_ratio[settled].sum()), int(settled.sum()))
         idx = np.flatnonzero(act)
         rest = np.flatnonzero(~act)
         stats = self.compute_stats(sites=act)[idx]
@@ -333,7 +338,7 @@ class Stippler:
             out_xy, out_ids, decision, counts = lbg_update(
                 stats, target, lower, upper, self.ids[idx], self.next_id, self.width, self.height,
                 self.params.seed, self.step_counter, split=split, remove=remove,
-                balance_to=balance_to, fraction=fraction, adjust=adjust)
+                balance_to=balance_to, fraction=fraction, adjust=adjust, balance_rest=rest_of_pool)
             err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
             splits = int((decision == K.SPLIT).sum())
             removals = int((decision == K.REMOVE).sum())

@@ -14,7 +14,7 @@ from ..params import StippleParams
 
 
 def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, counter, *,
-               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None):
+               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None, balance_rest=None):
     """Algorithm 1's per-cell rule on computed cells: the next points and their ids.
 
     Parameters
@@ -29,6 +29,10 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         at which the mean mass/ink ratio is 1).
     fraction : share of the threshold rule's candidates that do change (a seeded coin
         per cell); 1: all of them, as in Algorithm 1.
+    balance_rest : (ratio sum, count), optional
+        The other cells of the set being balanced, which keep their dots: the goal
+        counts them ("tone": their mass/ink ratios' sum added) and this update's new
+        points make up the rest.
     adjust : callable(decision, stats, target, ids), optional
         Changes the decisions in place after the threshold rule and the coin, before
         balancing (an animation's tone-driven births and deaths).
@@ -48,7 +52,9 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         adjust(decision, stats, target, ids)
     if balance_to is not None:
         ratio = stats[:, V.MASS] / target
-        goal = int(round(ratio.sum())) if balance_to == "tone" else int(balance_to)
+        rest_ratio, rest_count = balance_rest if balance_rest is not None else (0.0, 0)
+        goal = int(round(ratio.sum() + rest_ratio)) if balance_to == "tone" else int(balance_to)
+        goal -= rest_count
         k = goal - int(decision.astype(np.int64).sum())
         kept = np.flatnonzero(decision == K.KEEP)
         order = kept[np.argsort(ratio[kept], kind="stable")]
