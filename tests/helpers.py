@@ -288,3 +288,12 @@ def ramp(h=40, w=56, shift=0):
     the small test picture of the CLI tests."""
     yy, xx = np.mgrid[0:h, 0:w]
     return np.clip(60 + 150 * ((xx + shift) % w) / (w - 1) + 30 * np.sin(yy / 5.0), 0, 255).astype(np.uint8)
+
+
+def ramp_frames(folder, n=4):
+    """``folder`` (created) holding ``n`` PNG frames f0.png ... of the ramp, shifted 2 px a
+    frame: the small image-sequence clip of the CLI tests. Returns the folder."""
+    folder.mkdir()
+    for k in range(n):
+        write_png(folder / f"f{k}.png", ramp(shift=2 * k))
+    return folder

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import write_png
+from helpers import ramp_frames, write_png
 from helpers import ramp as grey
 from lbganim.cli import main
 from lbganim.cli.video import job_from_args
@@ -18,11 +18,7 @@ FAST = ["--size", "4", "-q"]
 
 @pytest.fixture
 def frames(tmp_path):
-    d = tmp_path / "src"
-    d.mkdir()
-    for k in range(4):
-        write_png(d / f"f{k}.png", grey(shift=2 * k))
-    return d
+    return ramp_frames(tmp_path / "src")
 
 
 def test_job_record_has_named_groups_and_settings(frames, tmp_path):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import one_line, write_png
+from helpers import one_line, ramp_frames, write_png
 from helpers import ramp as grey
 from helpers import run_cli as run
 from lbganim.cli import main
@@ -28,11 +28,7 @@ def png(tmp_path):
 
 @pytest.fixture
 def frames(tmp_path):
-    d = tmp_path / "src"
-    d.mkdir()
-    for k in range(4):
-        write_png(d / f"f{k}.png", grey(shift=2 * k))
-    return d
+    return ramp_frames(tmp_path / "src")
 
 
 def snapshot(*paths):
