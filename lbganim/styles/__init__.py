@@ -80,12 +80,17 @@ class Style:
         (dashes and glyphs), fitted to the cells of dots drawn ``dot_scale`` times
         ``diameter`` wide (input pixels)."""
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
-        ang = self.angles(xy, diameter, width, height, ids)
         if self.family is None or len(xy) == 0:
-            return ang, (self.shape,), np.zeros(len(xy), np.int64)
+            return self.angles(xy, diameter, width, height, ids), (self.shape,), np.zeros(len(xy), np.int64)
         from . import fit
+        from ..kernels import voronoi as V
 
         stats = fit.cell_stats(xy, width, height)
+        if isinstance(self.orientation, str) and self.orientation == "cell":
+            # the angles of the same cells (O.angles would compute them again)
+            ang = O.cell_axis(stats[:, V.IXX], stats[:, V.IXY], stats[:, V.IYY])
+        else:
+            ang = self.angles(xy, diameter, width, height, ids)
         d = np.asarray(diameter, np.float64) * dot_scale
         if self.kind == "dashes":
             return ang, self.family, fit.dash_levels(stats, d, ang, self.dash_ratio)

@@ -127,6 +127,10 @@ def _axis(a, b, c) -> np.ndarray:
     return 0.5 * np.arctan2(2 * b, a - c)
 
 
+#: the ``cell`` mode's angle from a cell's moments (Ixx, Ixy, Iyy)
+cell_axis = _axis
+
+
 def angles(xy, diameter, width, height, mode, ids=None) -> np.ndarray:
     """float64 (N,) stroke angles in radians from +x towards +y (image axes).
 
