@@ -66,6 +66,26 @@ def ink_points(total: int, masses) -> list[int]:
     return n.tolist()
 
 
+def ink_layers(rgb, cparams: ColourParams, sparams, dparams):
+    """(coverages, darkness maps, dot counts, names, colours) of the inks of an RGB picture,
+    as :func:`stipple_colour` stipples them: each ink's darkness (:func:`~.separation.ink_darkness`),
+    a dot count split by :func:`ink_points` (0s without ``sparams.points``), and every ink's
+    dot count checked before any is stippled."""
+    from ..limits import check_dots
+
+    if dparams.invert:
+        raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
+    cov = coverages(rgb, cparams)
+    names, colours = zip(*cparams.inks())
+    rho = [ink_darkness(a, cparams, dparams, k) for k, a in enumerate(cov)]
+    counts = ink_points(sparams.points, [r.sum(dtype=np.float64) for r in rho]) \
+        if sparams.points else [0] * len(rho)
+    h, w = rho[0].shape
+    for r, n, name in zip(rho, counts, names):
+        check_dots(sparams.replace(points=n), w, h, float(r.sum(dtype=np.float64)), what=f"the {name} ink")
+    return cov, rho, counts, list(names), list(colours)
+
+
 def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
                    size_map=None, callback=None) -> ColourResult:
     """Stipple an RGB image: separate into ink coverages, one LBG stipple per ink.
@@ -81,21 +101,9 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
 
     sparams = sparams or StippleParams()
     dparams = dparams or DensityParams()
-    if dparams.invert:
-        raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
-    rgb = to_rgb(image)
-    cov = coverages(rgb, cparams)
-    names, colours = zip(*cparams.inks())
-    rho = [ink_darkness(a, cparams, dparams, k) for k, a in enumerate(cov)]
-    counts = ink_points(sparams.points, [r.sum(dtype=np.float64) for r in rho]) \
-        if sparams.points else [0] * len(rho)
     if sparams.size_model == "map" and size_map is None:
         raise LbganimError("size model 'map' needs a size map (stipple.size_map)")
-    from ..limits import check_dots
-
-    h, w = rho[0].shape
-    for r, n, name in zip(rho, counts, names):  # every ink before any is stippled
-        check_dots(sparams.replace(points=n), w, h, float(r.sum(dtype=np.float64)), what=f"the {name} ink")
+    cov, rho, counts, names, colours = ink_layers(to_rgb(image), cparams, sparams, dparams)
     layers = []
     for k, (r, n) in enumerate(zip(rho, counts)):
         st = Stippler(r, ink_params(sparams, k).replace(points=n),
@@ -104,7 +112,7 @@ def stipple_colour(image, cparams: ColourParams, sparams=None, dparams=None, *,
         layers.append(st)
     if cparams.multiclass:
         relax_classes(layers, cparams.multiclass)
-    return ColourResult([st.result() for st in layers], list(names), list(colours), cov)
+    return ColourResult([st.result() for st in layers], names, colours, cov)
 
 
 def relax_classes(stipplers, iterations: int, weight: float = 0.5) -> None:

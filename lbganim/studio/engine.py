@@ -119,21 +119,12 @@ def read_picture(path, dp: P.DensityParams, sp: P.StippleParams, cp=None) -> Pic
 def colour_picture(path: str, rgb, dp, sp, cp) -> Picture:
     """Each ink's darkness as :func:`lbganim.colour.stipple_colour` makes it, checked as it
     checks them (every ink's dot count before any is stippled)."""
-    from ..colour.separation import coverages, ink_darkness
-    from ..colour.still import ink_points
-    from ..limits import check_dots
+    from ..colour.still import ink_layers
 
-    if dp.invert:
-        raise LbganimError("--invert does not apply to colour stippling (inks darken white paper)")
-    names, colours = zip(*cp.inks())
-    rho = [ink_darkness(a, cp, dp, k) for k, a in enumerate(coverages(rgb, cp))]
-    counts = ink_points(sp.points, [r.sum(dtype=np.float64) for r in rho]) if sp.points else [0] * len(rho)
-    h, w = rho[0].shape
-    for r, n, name in zip(rho, counts, names):
-        check_dots(sp.replace(points=n), w, h, float(r.sum(dtype=np.float64)), what=f"the {name} ink")
+    _, rho, counts, names, colours = ink_layers(rgb, cp, sp, dp)
     grey = D.to_grey(rgb)
     return Picture(path, grey, np.ascontiguousarray(sum(rho), dtype=np.float32), dp, rgb=rgb, cp=cp,
-                   layers=list(zip(rho, counts)), names=list(names), colours=list(colours))
+                   layers=list(zip(rho, counts)), names=names, colours=colours)
 
 
 def size_map_of(pic: Picture, sp: P.StippleParams):
