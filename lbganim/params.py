@@ -157,7 +157,8 @@ class StippleParams(ParamGroup):
     tolerance: float = option(0.001, lo=0.0, hi=1.0,
                               help="converged when at most this share of the points split or were removed")
     refine_iterations: int = option(6, lo=0, hi=100_000,
-                                    help="iterations at the narrow refine band after convergence (tone accuracy)")
+                                    help="iterations at the narrow refine band after convergence (tone accuracy), "
+                                         "after the point start or given points")
     settle_iterations: int = option(4, lo=0, hi=100_000,
                                     help="iterations at the settle band after refining "
                                          "(evens out the refine's churn: blue-noise spectrum)")
@@ -171,7 +172,15 @@ class StippleParams(ParamGroup):
     settle_upper: float = option(1.3, gt=0.0, help="T_u of the settle iterations")
     relax_iterations: int = option(2, lo=0, hi=1000, help="final iterations that only move points (no split/remove)")
     balance: bool = option(True, help="after convergence, split/remove the most off cells so ink matches the tone")
-    initial_points: int = option(1, lo=1, hi=10_000_000, help="random initial points")
+    start_set: str = option("dither", choices=("dither", "point"),
+                        help="starting set: 'dither' (error diffusion of the density, about the expected dot "
+                             "count) or 'point' (initial_points random points, the paper's single point)")
+    dither_ramp_start: int = option(25, lo=0, hi=100_000,
+                                    help="hysteresis iteration the dither start begins at (0: the narrowest band)")
+    dither_refine_iterations: int = option(2, lo=0, hi=100_000,
+                                           help="refine iterations after the dither start (refine_iterations: "
+                                                "after the point start or given points)")
+    initial_points: int = option(1, lo=1, hi=10_000_000, help="random initial points of the 'point' start")
     seed: int = option(0, lo=0, hi=2**63 - 1, help="random seed (initial points, split jitter)")
     supersampling: int = option(2, lo=1, hi=8, help="scanlines per pixel row in the cell integration")
 

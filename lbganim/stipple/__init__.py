@@ -69,6 +69,8 @@ class Stippler:
         #: callables (stippler, stats, target) told of every iteration's cells and their
         #: dots' ink before the update (for measurements such as the paper's error curves)
         self.observers: list = []
+        #: whether the points came from :meth:`init_dither` (its refine count applies)
+        self.dithered = False
         self.set_density(density, size_map=size_map, tables=tables)
 
     # -- density ------------------------------------------------------------------
@@ -122,6 +124,33 @@ class Stippler:
         xy = rng.random((n, 2)) * (self.width, self.height)
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
+    def init_dither(self, seed: int | None = None):
+        """Start from the error diffusion of the density (:mod:`lbganim.stipple.start`):
+        about the expected dot count (``params.points`` if set), reproducible from ``seed``
+        (default params.seed) and the step counter. The hysteresis starts at iteration
+        ``params.dither_ramp_start`` of its ramp. Ids continue from ``next_id``."""
+        from .start import dither_points, expected_dots
+
+        seed = self.params.seed if seed is None else seed
+        key = int(np.random.default_rng([seed, self.step_counter, 1]).integers(2 ** 62))
+        q = expected_dots(self.rho, self.params, size_scale=self.size_scale,
+                          size_map=self.size_map, count=self.params.points)
+        xy = dither_points(q, key)
+        if len(xy) == 0:  # less than half a dot's ink in the whole picture: one random point
+            self.init_random(1, seed)
+            return
+        self.set_points(xy, np.arange(self.next_id, self.next_id + len(xy), dtype=np.int64))
+        self.schedule_iteration = self.params.dither_ramp_start
+        self.dithered = True
+
+    def init_start(self):
+        """The starting set ``params.start_set`` names: "dither" (:meth:`init_dither`) or
+        "point" (:meth:`init_random`: ``params.initial_points`` random points)."""
+        if self.params.start_set == "dither":
+            self.init_dither()
+        else:
+            self.init_random()
+
     def set_points(self, xy, ids=None, next_id=None, *, neighbours: NeighbourCache | None = None,
                    diameter=None, mass_ratio=None, active=None, freeze: float = 0.0):
         """Start from a given point set; ids default to 0..N-1.
@@ -165,6 +194,7 @@ class Stippler:
         self.next_id = max(floor, int(next_id) if next_id is not None else 0, self.next_id)
         self.stats = None
         self._neighbours = None
+        self.dithered = False  # set by init_dither after this call
         self._cand = (_carry_by_id(neighbours, self.ids)
                       if neighbours is not None and self.cache_neighbours else None)
 
@@ -421,9 +451,13 @@ class Stippler:
         frequency fell from 0.77 to 0), which ``settle_iterations`` at the wider settle
         band [settle_lower, settle_upper] even out (0.78, the ramp's tone error
         unchanged). The last iteration balances to ``balance_to`` (see :meth:`step`).
+
+        After the dither start (:meth:`init_dither`) no cell entered the band by splitting,
+        so ``dither_refine_iterations`` (default fewer) replace ``refine_iterations``.
         """
         p = self.params
-        n = p.refine_iterations if n is None else n
+        if n is None:
+            n = p.dither_refine_iterations if self.dithered else p.refine_iterations
         bands = ([(p.refine_lower, p.refine_upper)] * n
                  + [(p.settle_lower, p.settle_upper)] * p.settle_iterations)
         for k, (lower, upper) in enumerate(bands):
@@ -457,7 +491,8 @@ class Stippler:
         return len(self.xy) - n
 
     def run(self, *, callback=None, final_cells: bool = True) -> Result:
-        """From the current points (or one random point) to a finished set.
+        """From the current points (or the starting set ``params.start_set``,
+        :meth:`init_start`) to a finished set.
 
         LBG iterations until converged, refine and settle iterations (:meth:`refine`);
         then, if ``params.points`` is set, the dot size is rescaled towards that count and
@@ -479,7 +514,7 @@ class Stippler:
                     f"dot size {smallest:g} px would need about {expected:.3g} dots on this "
                     f"{self.width}x{self.height} image (at most {MAX_POINTS:,}): use a larger size")
         if len(self.xy) == 0:
-            self.init_random()
+            self.init_start()
         if p.points:
             self._reach_count(p.points, callback)
         else:

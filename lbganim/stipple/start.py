@@ -1,0 +1,64 @@
+"""The dither start: a starting set with about the expected dot count, placed by error
+diffusion of the density, for the LBG iterations to correct (an input to Algorithm 1, as
+the paper's single random point is).
+
+From one point the count doubles every iteration: cheap, but the last doublings overshoot
+the tone count (on a 190k-dot photograph by 9%) and leave every cell where it entered the
+hysteresis band from above, which the refine iterations then work off at the full count.
+Error diffusion puts about the right number of dots in every neighbourhood at once; LBG
+then only moves them and splits or removes the few that are off.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..kernels import dither as D
+from ..params import StippleParams
+from .sizes import ink
+
+#: noise on the diffusion threshold (half-width): breaks the regular patterns error
+#: diffusion draws in flat areas
+THRESHOLD_JITTER = 0.25
+
+
+def expected_dots(rho: np.ndarray, params: StippleParams, *, size_scale: float = 1.0,
+                  size_map: np.ndarray | None = None, count: int = 0) -> np.ndarray:
+    """float64 (H, W): the dots each pixel's darkness asks for (its darkness over the ink
+    of the dot its size model gives it there); ``count`` > 0: proportional to the
+    darkness, ``count`` in all."""
+    r = np.asarray(rho, np.float64)
+    if count:
+        return r * (count / max(float(r.sum()), 1e-300))
+    p = params
+    lo, hi = p.size_min * size_scale, p.size_max * size_scale
+    if p.size_model == "constant":
+        d = np.float64(p.size * size_scale)
+    elif p.size_model == "greyscale":
+        d = lo + np.sqrt(np.clip(r, 0.0, 1.0)) * (hi - lo)
+    elif p.size_model == "radial":
+        h, w = r.shape
+        fx, fy = p.focus if p.focus is not None else (w / 2, h / 2)
+        radius = p.radius if p.radius is not None else 0.5 * math.hypot(w, h)
+        yy, xx = np.ogrid[:h, :w]
+        d = lo + np.clip(np.hypot(xx + 0.5 - fx, yy + 0.5 - fy) / radius, 0.0, 1.0) * (hi - lo)
+    elif p.size_model == "map" and size_map is not None and np.shape(size_map) == r.shape:
+        d = lo + np.clip(np.asarray(size_map, np.float64), 0.0, 1.0) * (hi - lo)
+    else:  # variance: a cell's size depends on its extent; the middle size
+        d = np.float64(0.5 * (lo + hi))
+    return r / ink(d)
+
+
+def dither_points(q: np.ndarray, seed: int) -> np.ndarray:
+    """float64 (N, 2): the error diffusion of ``q`` (expected dots per pixel), reproducible
+    from ``seed`` (>= 0) whatever the thread count."""
+    q = np.ascontiguousarray(q, np.float64)
+    h, w = q.shape
+    cap = int(math.ceil(float(q.sum()))) + h + w + 16
+    out = np.empty((cap, 2))
+    n = D.diffuse(q, int(seed), THRESHOLD_JITTER, out)
+    if n > cap:  # not seen: the diffusion loses error at the borders, never gains
+        out = np.empty((n, 2))
+        D.diffuse(q, int(seed), THRESHOLD_JITTER, out)
+    return out[:n]
