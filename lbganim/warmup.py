@@ -16,6 +16,7 @@ import numpy as np
 
 #: every module of numba kernels (``make warm`` compiles them all; a test checks the list)
 KERNEL_MODULES = ("lbganim.kernels.active", "lbganim.kernels.advect", "lbganim.kernels.cache_lock",
+                  "lbganim.kernels.dither",
                   "lbganim.kernels.frame", "lbganim.kernels.lbg", "lbganim.kernels.line",
                   "lbganim.kernels.mandelbrot", "lbganim.kernels.perturbation",
                   "lbganim.kernels.perturbation_dd",
@@ -66,7 +67,8 @@ def warmup():
     from .render import raster
     from .stipple import Stippler, density_tables
 
-    announce_compile(("lbganim.kernels.lbg", "lbganim.kernels.voronoi", "lbganim.kernels.render"))
+    announce_compile(("lbganim.kernels.dither", "lbganim.kernels.lbg", "lbganim.kernels.voronoi",
+                      "lbganim.kernels.render"))
     rho = np.full((8, 8), 0.5, np.float32)
     st = Stippler(rho, StippleParams(size=2.0, max_iterations=3, relax_iterations=1))
     res = st.run()

@@ -246,3 +246,31 @@ def regional_ratio(xy, mass, ink, width, height, sigma):
         grids.append(sum(g[idx] * wgt for idx, wgt in corners))
     m, k = grids
     return m / np.maximum(k, 1e-12)
+
+
+def dither_reference(q, seed, jitter, hash01):
+    """Serpentine Floyd-Steinberg of ``q`` (expected dots per pixel), one pixel at a time in
+    plain Python: a site where the pixel's value plus the error it received reaches 1/2 plus
+    the seeded threshold noise, placed in its pixel by ``hash01(seed, pixel, 1 / 2)``."""
+    h, w = q.shape
+    err = np.zeros((h + 1, w + 2))
+    out = []
+    for y in range(h):
+        xs = range(w) if y % 2 == 0 else range(w - 1, -1, -1)
+        dx = 1 if y % 2 == 0 else -1
+        for x in xs:
+            k = y * w + x
+            v = q[y, x] + err[y, x + 1]
+            if v >= 0.5 + jitter * (2.0 * hash01(seed, k, 0) - 1.0):
+                v -= 1.0
+                out.append((x + hash01(seed, k, 1), y + hash01(seed, k, 2)))
+            # weights of neighbours outside the picture go to the pixel below (last row: ahead)
+            share = {(x + dx, y): 7 / 16, (x - dx, y + 1): 3 / 16, (x, y + 1): 5 / 16, (x + dx, y + 1): 1 / 16}
+            for (nx, ny), wgt in share.items():
+                if ny < h and 0 <= nx < w:
+                    err[ny, nx + 1] += v * wgt
+                elif y + 1 < h:
+                    err[y + 1, x + 1] += v * wgt
+                elif 0 <= x + dx < w:
+                    err[y, x + 1 + dx] += v * wgt
+    return np.array(out, np.float64).reshape(-1, 2)

@@ -29,9 +29,11 @@ def _assert_same(got, want, prefix):
 
 
 def test_still_points_unchanged(tmp_path):
+    # pinned from one random point, the start that was the only one then (now
+    # ``--start-set point``; the dither start is the default)
     out = tmp_path / "still.npz"
     assert main(["image", str(HOPPER), "-o", str(out), "--size", "12", "--seed", "3", "-q",
-                 "--no-config-file"]) == 0
+                 "--start-set", "point", "--no-config-file"]) == 0
     _assert_same(load_points(out), np.load(DATA), "still")
 
 

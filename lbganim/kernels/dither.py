@@ -1,7 +1,7 @@
 """Error diffusion of a dot-count density: the sites of a stippler's starting set.
 
 One serial pass (the result does not depend on the thread count): serpentine
-Floyd-Steinberg over the expected dots per pixel, with the threshold and each site's place
+Floyd-Steinberg over the expected dots per pixel (no error lost at the borders but the last pixel's), with the threshold and each site's place
 in its pixel drawn from a counter-based hash of the seed, so a flat area gives no lattice.
 """
 import numpy as np
@@ -47,9 +47,23 @@ def diffuse(q, seed, jitter, out):
                     out[n, 0] = x + _hash01(seed, k, 1)
                     out[n, 1] = y + _hash01(seed, k, 2)
                 n += 1
-            cur[x + 1 + dx] += v * (7.0 / 16.0)
-            nxt[x + 1 - dx] += v * (3.0 / 16.0)
-            nxt[x + 1] += v * (5.0 / 16.0)
-            nxt[x + 1 + dx] += v * (1.0 / 16.0)
+            # Floyd-Steinberg's weights; a neighbour outside the picture passes its share to
+            # the pixel below (on the last row: all of it ahead), so no ink leaves at a border
+            ahead = 0 <= x + dx < w
+            behind = 0 <= x - dx < w
+            if y + 1 < h:
+                down = 5.0 / 16.0
+                if ahead:
+                    cur[x + 1 + dx] += v * (7.0 / 16.0)
+                    nxt[x + 1 + dx] += v * (1.0 / 16.0)
+                else:
+                    down += 8.0 / 16.0
+                if behind:
+                    nxt[x + 1 - dx] += v * (3.0 / 16.0)
+                else:
+                    down += 3.0 / 16.0
+                nxt[x + 1] += v * down
+            elif ahead:
+                cur[x + 1 + dx] += v
             x += dx
     return n
