@@ -282,18 +282,21 @@ def paper_lbg(st: Stippler, tolerance: float = 0.0):
 
 #: the pipelines the tone ramp and the bias compare
 PIPELINES = {
-    "balance": "Stippler.run(): LBG (converged to the params' tolerance), refine iterations at the narrow "
-               "band, balancing, relaxation (the library's default)",
+    "balance": "Stippler.run(): from the starting set (the dither start by default), LBG (converged to "
+               "the params' tolerance), refine iterations at the narrow band, balancing, relaxation "
+               "(the library's default)",
     "no_balance": "Stippler.run() with balance=False: LBG, refine iterations, relaxation",
-    "paper": "the paper's algorithm: LBG until nothing splits or is removed, then the relaxation "
-             "iterations (no refine, no balancing)",
+    "paper": "the paper's algorithm: from one random point, LBG until nothing splits or is removed, "
+             "then the relaxation iterations (no refine, no balancing)",
 }
 
 
 def _run_pipeline(rho, params: StippleParams, mode: str):
-    """(Result, LBG iterations of the first phase or None) of one pipeline of PIPELINES."""
+    """(Result, LBG iterations of the first phase or None) of one pipeline of PIPELINES:
+    the paper's from one random point, the library's from the params' starting set."""
     st = Stippler(rho, params.replace(balance=(mode == "balance")))
-    st.init_random(1)
+    if mode == "paper" or params.start_set == "point":
+        st.init_random(1)
     if mode == "paper":
         its, _ = paper_lbg(st)
         return st.result(), its

@@ -51,9 +51,11 @@ def section_tone_ramp(cfg: AnalysisConfig, seed: int) -> tuple[dict, dict]:
 
 
 def _bias_runs(rho, size, params: StippleParams, runs: int, seed: int, key: int) -> dict:
-    """Mean mass ratio over ``runs`` runs from one random point, for every pipeline.
+    """Mean mass ratio over ``runs`` runs, for every pipeline (the paper's from one random
+    point, the library's from the params' starting set).
 
-    The runs of one index share a seed, so all pipelines start with the same LBG phase.
+    The runs of one index share a seed; from one point all pipelines start with the same
+    LBG phase.
     """
     rows = {}
     for mode in ("paper", "no_balance", "balance"):
