@@ -6,16 +6,18 @@ Five measurements, printed as plain-text tables:
    15k points from a converged set (the paper's section 4 figure: about 8 iterations per
    second on a GTX 980 Ti), and the statistics pass alone. Median of repeats, compile
    excluded. Target: <= 25 ms per iteration.
-2. A 512x512 photograph from one point to a finished set of about 20k dots (the dot
-   size is chosen for that count): seconds, iterations, points. Target: <= 0.5 s.
+2. A 512x512 photograph from the default starting set (the dither start) to a finished
+   set of about 20k dots (the dot size is chosen for that count): seconds, iterations,
+   points. Target: <= 0.5 s.
 3. One iteration at four sizes (pixels x points) to show how the cost grows, per point
    and per pixel.
 4. The first iteration in a fresh process, with the kernels compiled from scratch
    (an empty ``NUMBA_CACHE_DIR``) and loaded from that cache (the same folder again),
    timed from process start. Target: cached < 2 s.
-5. A 1411x1411 photograph (the sample upscaled) with 3 px dots (~190k dots) from one
-   point: the stippler in-process and ``lbganim image`` as a whole process. Target:
-   <= 2.5 s whole process.
+5. A 1411x1411 photograph (the sample upscaled) with 3 px dots (~190k dots) from the
+   default starting set: the stippler in-process and ``lbganim image`` as a whole
+   process; and the stippler from one point (``start_set = "point"``, the paper's start)
+   beside. Target: <= 2.5 s whole process.
 
 Timings on a shared machine are noisy: every figure is a median, and the spread
 (min-max) and the CPU time (all threads together) are printed beside it.
@@ -183,7 +185,7 @@ def bench_converge(repeats: int, out):
     lbg = next((k + 1 for k in range(min(len(h), p.max_iterations))
                 if h.splits[k] == 0 and h.removals[k] == 0), None)
     ok = "ok" if tm.median <= TARGET_CONVERGE_S else "above target"
-    out(f"2. 512x512 photograph from one point, dot size {p.size:.3f} px for ~{n} dots, "
+    out(f"2. 512x512 photograph from the {p.start_set} start, dot size {p.size:.3f} px for ~{n} dots, "
         f"median of {repeats}:")
     out(f"   {'seconds':>8s} {'min-max s':>12s} {'cpu s':>7s} {'iterations':>11s} "
         f"{'LBG phase':>12s} {'points':>7s} {'mean mass/ink':>14s}")
@@ -292,10 +294,11 @@ def large_photo(path) -> None:
     write_png(path, np.clip(g * 255.0 + 0.5, 0, 255).astype(np.uint8))
 
 
-def bench_large(repeats: int, out):
-    """The 1411x1411 photograph with 3 px dots from one point: the stippler in this
-    process (median of ``repeats``, CPU time beside) and ``lbganim image`` in a fresh
-    process from start-up to the written points file."""
+def bench_large(repeats: int, out, *, one_point: bool = True):
+    """The 1411x1411 photograph with 3 px dots from the default start: the stippler in
+    this process (median of ``repeats``, CPU time beside) and ``lbganim image`` in a fresh
+    process from start-up to the written points file; then (``one_point``) the stippler
+    once from one point."""
     from ..density import load_density
     from ..params import DensityParams, StippleParams
     from ..stipple import Stippler
@@ -318,16 +321,26 @@ def bench_large(repeats: int, out):
                                "-o", os.path.join(tmp, "out.npz"), "-q", "--no-config-file"],
                               capture_output=True, text=True, timeout=3600)
         whole = time.perf_counter() - t
-    err = float(np.sqrt(np.mean((res.mass_ratio - 1.0) ** 2)))
+        if one_point:
+            c = time.process_time()
+            t = time.perf_counter()
+            one = Stippler(rho, p.replace(start_set="point")).run()
+            one_s, one_cpu = time.perf_counter() - t, time.process_time() - c
+
+    def rms(r):
+        return float(np.sqrt(np.mean((r.mass_ratio - 1.0) ** 2)))
+
     ok = "ok" if proc.returncode == 0 and whole <= TARGET_LARGE_S else "above target"
-    out(f"5. {LARGE_SIDE}x{LARGE_SIDE} photograph (the sample, upscaled), {LARGE_DOT:g} px dots, "
-        f"from one point:")
-    out(f"   {'stippler s':>10s} {'cpu s':>7s} {'iterations':>11s} {'points':>7s} "
+    out(f"5. {LARGE_SIDE}x{LARGE_SIDE} photograph (the sample, upscaled), {LARGE_DOT:g} px dots:")
+    out(f"   {'start':>6s} {'stippler s':>10s} {'cpu s':>7s} {'iterations':>11s} {'points':>7s} "
         f"{'mean mass/ink':>14s} {'rms mass/ink-1':>15s} {'whole process s':>16s}")
-    out(f"   {tm.median:10.2f} {tm.cpu_median:7.2f} {len(res.history):>11d} {len(res):>7d} "
-        f"{float(np.mean(res.mass_ratio)):>14.4f} {err:>15.4f} "
+    out(f"   {p.start_set:>6s} {tm.median:10.2f} {tm.cpu_median:7.2f} {len(res.history):>11d} {len(res):>7d} "
+        f"{float(np.mean(res.mass_ratio)):>14.4f} {rms(res):>15.4f} "
         f"{whole if proc.returncode == 0 else float('nan'):>16.2f}   target <= {TARGET_LARGE_S:g} s "
         f"whole process: {ok}")
+    if one_point:
+        out(f"   {'point':>6s} {one_s:10.2f} {one_cpu:7.2f} {len(one.history):>11d} {len(one):>7d} "
+            f"{float(np.mean(one.mass_ratio)):>14.4f} {rms(one):>15.4f} {'':>16s}   (one run, the paper's start)")
     return tm, whole
 
 
@@ -384,7 +397,7 @@ def run(*, quick: bool = False, threads: int | None = None, first_call: bool = T
     if first_call:
         figures["first_call"] = bench_first_call(threads, out)
         out("")
-    figures["large"] = bench_large(1 if quick else 3, out)
+    figures["large"] = bench_large(1 if quick else 3, out, one_point=not quick)
     out("")
     out(f"total bench time {time.perf_counter() - t_start:.1f} s")
     return figures

@@ -1,8 +1,9 @@
 """Error diffusion of a dot-count density: the sites of a stippler's starting set.
 
 One serial pass (the result does not depend on the thread count): serpentine
-Floyd-Steinberg over the expected dots per pixel (no error lost at the borders but the last pixel's), with the threshold and each site's place
-in its pixel drawn from a counter-based hash of the seed, so a flat area gives no lattice.
+Floyd-Steinberg over the expected dots per pixel, no error lost at the borders but the
+last pixel's, with the threshold and each site's place in its pixel drawn from a
+counter-based hash of the seed, so a flat area gives no lattice.
 """
 import numpy as np
 
