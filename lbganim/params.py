@@ -173,8 +173,8 @@ class StippleParams(ParamGroup):
     relax_iterations: int = option(2, lo=0, hi=1000, help="final iterations that only move points (no split/remove)")
     balance: bool = option(True, help="after convergence, split/remove the most off cells so ink matches the tone")
     start_set: str = option("dither", choices=("dither", "point"),
-                        help="starting set: 'dither' (error diffusion of the density, about the expected dot "
-                             "count) or 'point' (initial_points random points, the paper's single point)")
+                            help="starting set: 'dither' (error diffusion of the density, about the expected "
+                                 "dot count) or 'point' (initial_points random points, the paper's single point)")
     dither_ramp_start: int = option(25, lo=0, hi=100_000,
                                     help="hysteresis iteration the dither start begins at (0: the narrowest band)")
     dither_refine_iterations: int = option(2, lo=0, hi=100_000,

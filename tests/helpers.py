@@ -221,12 +221,14 @@ def ratio_to_still(res, rho, sp=TONE_SP, seeds=3):
     """(tone error of a frame / that of a still of it, the first still's points).
 
     With a few hundred dots one still's own tone error swings by 25-50 % with the seed,
-    so the reference is the mean over ``seeds`` stills of the frame.
+    so the reference is the mean over ``seeds`` stills of the frame. The stills start from
+    one point, as a video's first frame does (the reference these checks were set against;
+    the dither start's stills of these small pictures have less tone error still).
     """
     from lbganim import stipple_image
     from lbganim.metrics import coherence as M
 
-    stills = [points(stipple_image(None, sp.replace(seed=sp.seed + k), density=rho))
+    stills = [points(stipple_image(None, sp.replace(seed=sp.seed + k, start_set="point"), density=rho))
               for k in range(seeds)]
     sigma = max(2.0 * M.spacing(stills[0]["xy"]), 1.0)
     ref = np.mean([M.tone_error(st, rho, sigma=sigma) for st in stills])

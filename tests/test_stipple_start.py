@@ -31,7 +31,7 @@ def _run(rho, **kw):
 
 def test_diffusion_matches_the_reference():
     rng = np.random.default_rng(4)
-    q = rng.random((9, 13)) * 0.6
+    q = (rng.random((9, 13)) * 0.6).astype(np.float32)
     out = np.empty((200, 2))
     for seed, jitter in ((0, 0.0), (7, THRESHOLD_JITTER)):
         n = diffuse(q, seed, jitter, out)
@@ -42,7 +42,7 @@ def test_diffusion_matches_the_reference():
 
 def test_diffusion_count_and_places(qramp):
     q = expected_dots(qramp, StippleParams(size=_size(qramp, RAMP_DOTS)))
-    assert q.sum() == pytest.approx(RAMP_DOTS, rel=1e-6)
+    assert q.dtype == np.float32 and q.sum(dtype=np.float64) == pytest.approx(RAMP_DOTS, rel=1e-5)
     xy = dither_points(q, 3)
     assert abs(len(xy) - RAMP_DOTS) <= 0.02 * RAMP_DOTS
     # each quarter of the ramp gets its share of the dots

@@ -151,7 +151,9 @@ def test_still_run_streams_and_ends_on_the_commands_points(client, studio, tmp_p
         ws.send_text(json.dumps({"op": "open", "file": info["id"]}))
         assert json.loads(ws.receive_text())["type"] == "opened"
         first = _until_exact(ws)
-        assert first[0]["kind"] == E.LIVE and first[0]["n"] <= 2  # from the first point on
+        # streamed from the first iteration on: the dither start holds about the final count
+        # already (from one point, --start-set point, the first frame held 2 dots)
+        assert first[0]["kind"] == E.LIVE and abs(first[0]["n"] - first[-1]["n"]) <= 0.15 * first[-1]["n"]
         ws.send_text(json.dumps({"op": "set", "key": "stipple.size", "value": "3"}))
         warm = _until_exact(ws)
         assert warm[0]["kind"] == E.LIVE and warm[0]["generation"] > first[-1]["generation"]

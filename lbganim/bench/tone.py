@@ -3,7 +3,8 @@
 For a clip (a video file, or the Mandelbrot zoom) every frame is stippled by the
 :class:`~lbganim.video.animate.Animator` as ``lbganim video`` / ``lbganim mandelbrot`` does, and
 every ``--every``-th frame is also stippled as a still image (:func:`lbganim.stipple_image`
-on that frame's darkness, same parameters and seed). Printed per sampled frame:
+on that frame's darkness, same parameters and seed, from one point as the animation's
+first frame starts: ``start_set = "point"``). Printed per sampled frame:
 
 * ``ratio`` - the frame's tone error over the still's, both measured by
   :func:`lbganim.metrics.coherence.tone_error` at one blur (twice the still's dot spacing);
@@ -34,6 +35,7 @@ def _still(rho, sp, cache, index):
     from .. import stipple_image
     from ..io.points import load_points, save_points
 
+    sp = sp.replace(start_set="point")  # the reference the video's tone figures were measured against
     path = None
     if cache is not None:
         import hashlib

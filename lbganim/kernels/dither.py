@@ -17,8 +17,9 @@ def diffuse(q, seed, jitter, out):
 
     Parameters
     ----------
-    q : float64 (H, W)
-        Expected dots per pixel (>= 0, finite; C-contiguous).
+    q : float32 (H, W)
+        Expected dots per pixel (>= 0, finite; C-contiguous); the error is carried in
+        float64.
     seed : int >= 0
         Seeds the threshold noise and the sites' places in their pixels.
     jitter : float in [0, 0.5)

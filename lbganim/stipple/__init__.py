@@ -125,23 +125,12 @@ class Stippler:
         self.set_points(xy, np.arange(self.next_id, self.next_id + n, dtype=np.int64))
 
     def init_dither(self, seed: int | None = None):
-        """Start from the error diffusion of the density (:mod:`lbganim.stipple.start`):
-        about the expected dot count (``params.points`` if set), reproducible from ``seed``
-        (default params.seed) and the step counter. The hysteresis starts at iteration
-        ``params.dither_ramp_start`` of its ramp. Ids continue from ``next_id``."""
-        from .start import dither_points, expected_dots
+        """Start from the error diffusion of the density (:func:`.start.dither_start`):
+        about the expected dot count, reproducible from ``seed`` (default params.seed) and
+        the step counter; the hysteresis begins at ``params.dither_ramp_start``."""
+        from .start import dither_start
 
-        seed = self.params.seed if seed is None else seed
-        key = int(np.random.default_rng([seed, self.step_counter, 1]).integers(2 ** 62))
-        q = expected_dots(self.rho, self.params, size_scale=self.size_scale,
-                          size_map=self.size_map, count=self.params.points)
-        xy = dither_points(q, key)
-        if len(xy) == 0:  # less than half a dot's ink in the whole picture: one random point
-            self.init_random(1, seed)
-            return
-        self.set_points(xy, np.arange(self.next_id, self.next_id + len(xy), dtype=np.int64))
-        self.schedule_iteration = self.params.dither_ramp_start
-        self.dithered = True
+        dither_start(self, self.params.seed if seed is None else seed)
 
     def init_start(self):
         """The starting set ``params.start_set`` names: "dither" (:meth:`init_dither`) or

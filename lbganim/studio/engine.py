@@ -6,7 +6,7 @@ one reader, :func:`lbganim.density.darkness`; with colour inks the separation of
 :func:`lbganim.colour.stipple_colour`), and stippled by the same
 :class:`~lbganim.stipple.Stippler` with the same parameters. Two kinds of run:
 
-* a *cold* run starts from the stippler's own random point, as the command does: its
+* a *cold* run starts from the stippler's own starting set, as the command does: its
   result is the command's, point for point (what the exports write);
 * a *warm* run, after a change of a value, starts from the current points, so the change
   shows at once; a cold run follows it, whose result replaces the warm one when done.
