@@ -181,7 +181,7 @@ class StippleParams(ParamGroup):
                                            help="refine iterations after the dither start (refine_iterations: "
                                                 "after the point start or given points)")
     initial_points: int = option(1, lo=1, hi=10_000_000, help="random initial points of the 'point' start")
-    seed: int = option(0, lo=0, hi=2**63 - 1, help="random seed (initial points, split jitter)")
+    seed: int = option(0, lo=0, hi=2**63 - 1, help="random seed (starting set, split jitter)")
     supersampling: int = option(2, lo=1, hi=8, help="scanlines per pixel row in the cell integration")
 
     def _check_together(self):
