@@ -267,6 +267,11 @@ class AnimateParams(ParamGroup):
                               help="a place whose darkness changed by more than this share of itself "
                                    "since it was last worked on is worked on (0: the grey change test "
                                    "alone)")
+    still_frames: int = option(8, lo=1, hi=255,
+                               help="where the picture did not change (a place's grey within "
+                                    "change_threshold of its recent mean, no flow), the active set's grey "
+                                    "and tone wake tests read its mean over about this many frames, so a "
+                                    "camera's sensor noise wakes no dots (1: each frame's own grey)")
     active_set: bool = option(True, help="iterate only where the picture changed (else every cell of "
                                          "every frame)")
     flow_threshold: float = option(0.25, lo=0.0, hi=100.0,

@@ -15,12 +15,25 @@ On a coarse grid (about half a dot spacing per cell) a frame marks as changed
 The marks grow by ``active_grow`` dot spacings (the neighbouring cells, whose cells
 the changes reshape); the dots under them are the frame's active set. The flow below
 ``flow_threshold`` is set to zero, so its noise in still areas does not shake dots.
+
+The grey and darkness these tests read are, where the picture does not change, running
+means over the last frames (:meth:`ActiveGrid.steady`): a camera's sensor noise moves
+a light place's darkness by more than the tone wake's share of itself from one frame
+to the next, and every such wake woke the dots around it, whose cells the tone rule
+then split or removed (on a noisy static-camera clip the still floor had 4 births and
+4 deaths a frame over 3.8k dots, each moving the dozen dots around it by about a
+pixel: tone flicker twice the input's there).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+from .motion import MOVING_PICTURE
+
+#: the running means of :meth:`ActiveGrid.steady` are kept in 1/STEADY_SCALE of a grey unit
+STEADY_SCALE = 65535.0
 
 
 class ActiveGrid:
@@ -39,6 +52,9 @@ class ActiveGrid:
         self.gh = max(1, int(math.ceil(height / block)))
         self.sx, self.sy = width / self.gw, height / self.gh
         self.reference = None  # float32 (gh, gw) grey in [0, 1]
+        #: uint16 (gh, gw) running means of the grey, in 1/STEADY_SCALE, and uint8 (gh, gw)
+        #: their frame counts (:meth:`steady`)
+        self.steady_grey = self.steady_count = None
 
     def coarse(self, grey_u8) -> np.ndarray:
         import cv2
@@ -70,6 +86,42 @@ class ActiveGrid:
     def reset(self, grey_u8):
         """A frame converged from scratch: everything is settled on this grey."""
         self.reference = self.coarse(grey_u8)
+        self.restart(self.reference)
+
+    def restart(self, grey):
+        """The running means of :meth:`steady` start again at ``grey`` (one frame each)."""
+        self.steady_grey = np.rint(grey * np.float32(STEADY_SCALE)).astype(np.uint16)
+        self.steady_count = np.ones(grey.shape, np.uint8)
+
+    def steady(self, grey, cflow, *, frames, flow_threshold, change_threshold):
+        """(grey, still): a frame's coarse grey (float32 (gh, gw)) with the noise of a still
+        picture averaged out, and the bool (gh, gw) cells that were averaged (None: none).
+
+        Where a cell's grey is within ``change_threshold`` of its running mean and the flow
+        there (``cflow``) is below ``flow_threshold``, the picture did not change: the
+        mean takes in the frame's grey (the plain mean of the frames since the cell last
+        changed, then an exponential one over ``frames`` frames). Elsewhere it is the
+        frame's grey, exactly. So a mean is never further than ``change_threshold`` from
+        the frame's grey: a change above that or a motion is seen at once, a slow drift
+        within a few frames, and a light place's sensor noise (which moves its darkness by
+        more than the tone wake's share of itself) not at all. Where the flow moves more
+        than :data:`lbganim.video.motion.MOVING_PICTURE` of the cells (a moving camera)
+        the picture changes everywhere and the means start again; ``frames`` 1: no means.
+        The means (in 1/65535 of a grey unit) and their frame counts are the grid's state
+        (:attr:`steady_grey`, :attr:`steady_count`); O(cells), a few array passes."""
+        still = (cflow[..., 0] * cflow[..., 0] + cflow[..., 1] * cflow[..., 1]) < flow_threshold * flow_threshold
+        sg, n = self.steady_grey, self.steady_count
+        if frames <= 1 or sg is None or sg.shape != grey.shape or still.mean() < 1.0 - MOVING_PICTURE:
+            self.restart(grey)
+            return grey, None
+        mean = sg.astype(np.float32) * np.float32(1.0 / STEADY_SCALE)
+        still &= np.abs(grey - mean) <= change_threshold
+        # frames in the mean: 1 where the picture changed, else one more, up to `frames`
+        n = np.where(still, np.minimum(n, np.uint8(frames - 1)) + np.uint8(1), np.uint8(1))
+        grey = np.where(still, mean + (grey - mean) / n.astype(np.float32), grey)
+        self.steady_grey = np.rint(grey * np.float32(STEADY_SCALE)).astype(np.uint16)
+        self.steady_count = n
+        return grey, still
 
     def mark(self, grey_u8, cflow, unsettled_xy, *, flow_threshold, change_threshold, grow,
              coarse=None):

@@ -186,6 +186,9 @@ class Animator:
                    unsettled=np.asarray(self.unsettled, np.float64).reshape(-1, 2))
         if self.grid is not None and self.grid.reference is not None:
             out.update(grid_spacing=np.float64(self.grid.spacing), reference=self.grid.reference)
+            if self.grid.steady_count is not None and (self.grid.steady_count > 1).any():
+                # else they are the frame's own grey: restore starts them there
+                out.update(steady_grey=self.grid.steady_grey, steady_count=self.grid.steady_count)
         return out
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
@@ -201,6 +204,11 @@ class Animator:
         if "reference" in points:
             self.grid = ActiveGrid(width, height, float(points["grid_spacing"]))
             self.grid.reference = np.asarray(points["reference"], np.float32)
+            if "steady_grey" in points:
+                self.grid.steady_grey = np.asarray(points["steady_grey"], np.uint16)
+                self.grid.steady_count = np.asarray(points["steady_count"], np.uint8)
+            else:  # a frame converged, or one whose means were its own grey
+                self.grid.restart(self.grid.coarse(grey_u8))
         else:
             self.grid = None
 
@@ -327,14 +335,25 @@ class Animator:
         keep = inside(xy, w, h)
         cells = None
         if use_active:
+            coarse, dark = motion.coarse_grey, motion.coarse_darkness
+            if needs_frames:
+                # a camera's frames: where they do not change, their means (sensor noise wakes
+                # no dots; lbganim.video.active.ActiveGrid.steady). Procedural frames have no noise
+                coarse, still = grid.steady(coarse, motion.coarse_flow, frames=ap.still_frames,
+                                            flow_threshold=ap.flow_threshold,
+                                            change_threshold=ap.change_threshold)
+                if still is not None and dark is not None:
+                    # the means' darkness (elsewhere the frame's, the same function of the grey)
+                    dark = dark.copy()
+                    dark[still] = self._coarse_darkness(coarse[still])
             if ap.tone_wake > 0:
-                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(motion.coarse_darkness)])
+                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(dark)])
             cells = grid.mark(grey_u8, motion.coarse_flow, self.unsettled, flow_threshold=ap.flow_threshold,
                               change_threshold=ap.change_threshold, grow=ap.active_grow,
-                              coarse=motion.coarse_grey)
+                              coarse=coarse)
             if ap.tone_wake > 0:
                 # the reference's darkness follows the reference (mark renews it in `cells`)
-                self._reference_darkness = (grid.reference, np.where(cells, motion.coarse_darkness,
+                self._reference_darkness = (grid.reference, np.where(cells, dark,
                                                                      self._reference_darkness[1]))
         t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
