@@ -333,7 +333,7 @@ class Animator:
         xy = prev.xy + disp
         h, w = rho.shape
         keep = inside(xy, w, h)
-        cells = None
+        cells = still = None
         if use_active:
             coarse, dark = motion.coarse_grey, motion.coarse_darkness
             if needs_frames:
@@ -391,6 +391,10 @@ class Animator:
         if use_active:
             self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
                                         ap.move_threshold * self.grid.spacing)
+            if ap.tone_repair > 0 and still is not None and len(res.xy):
+                # where the picture is still (elsewhere it moves or changes, and is worked on)
+                off = _tone_off(res, ap)
+                self.unsettled = np.concatenate([self.unsettled, off[still.ravel()[grid.cell_of(off)]]])
         t["stipple"] = time.perf_counter() - t0
         done = sum(st.history.points)
         return FrameResult(index, res, advected=int(keep.sum()), timings=t,
@@ -506,6 +510,25 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
     d = xy1[idx] - xy0[src]
     small = np.hypot(d[:, 0], d[:, 1]) < threshold
     xy1[idx[small]] = xy0[src[small]]
+
+
+def _tone_off(res: Result, ap: AnimateParams) -> np.ndarray:
+    """Where a frame's dots leave the tone off: the dots whose neighbourhood's mass over
+    ink (:func:`lbganim.video.tone.regional_ratio`, from every cell's last mass/ink ratio)
+    is off by more than ``tone_repair``. The next frame works there, and its tone rule
+    brings the neighbourhood back within ``tone_tolerance``. Without it a still place is
+    worked on only when the picture changes, and keeps the tone error its first frame
+    left (where a camera's sensor noise woke dots at random, their tone rule refined a
+    static-camera clip's floor to 0.89x a still's tone error, at 1.4x the input's
+    flicker)."""
+    from ..stipple import ink
+    from .tone import regional_ratio
+
+    k = ink(np.asarray(res.diameter, np.float64))
+    mass = np.asarray(res.mass_ratio, np.float64) * k
+    sigma = ap.tone_radius * math.sqrt(res.width * res.height / len(res.xy))
+    r = regional_ratio(res.xy, mass, k, res.width, res.height, sigma)
+    return np.asarray(res.xy, np.float64)[np.abs(r - 1.0) > ap.tone_repair]
 
 
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
