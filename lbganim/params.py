@@ -269,10 +269,10 @@ class AnimateParams(ParamGroup):
                                    "alone)")
     still_frames: int = option(8, lo=1, hi=255,
                                help="where the picture did not change (a place's grey within "
-                                    "change_threshold of its recent mean, no flow), the active set's grey "
-                                    "and tone wake tests read its mean over about this many frames, so a "
-                                    "camera's sensor noise wakes no dots (1: each frame's own grey)")
-    tone_repair: float = option(0.08, lo=0.0, hi=1.0,
+                                    "change_threshold of its recent mean, no flow), the tone wake reads "
+                                    "the darkness of its mean over about this many frames, so a camera's "
+                                    "sensor noise wakes no dots (1: each frame's own grey)")
+    tone_repair: float = option(0.1, lo=0.0, hi=1.0,
                                 help="a place whose neighbourhood's mass/ink ratio is off by more than "
                                      "this is worked on in the next frame, where the tone rule brings it "
                                      "within tone_tolerance (0: only where the picture changed)")

@@ -261,6 +261,28 @@ def half_moving_clip(n=8, speed=1.5):
     return frames, ExactFlow(flows)
 
 
+def noisy_floor_clip(n, w=160, h=120, *, noise=0.012, seed=0, lo=0.6, hi=0.95, patch=None):
+    """n grey uint8 frames of a static camera over a light smooth floor with sensor noise
+    (``noise`` grey, Gaussian, new each frame). ``patch``: None, or a function t -> x
+    offset in pixels of a dark textured 40x30 patch (left edge at 40 + offset, top 45)."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    floor = smooth(11, h=h, w=w, lo=lo, hi=hi, scale=5.0).astype(np.float32)
+    tex = (0.1 + 0.3 * smooth(12, h=30, w=40, lo=0.0, hi=1.0, scale=2.0)).astype(np.float32)
+    out = []
+    for t in range(n):
+        g = floor.copy()
+        if patch is not None:
+            # the patch at a sub-pixel offset: warped onto the floor with its mask
+            m = np.float32([[1, 0, 40 + patch(t)], [0, 1, 45]])
+            big = cv2.warpAffine(tex, m, (w, h), flags=cv2.INTER_LINEAR)
+            cover = cv2.warpAffine(np.ones_like(tex), m, (w, h), flags=cv2.INTER_LINEAR)
+            g = g * (1 - cover) + big
+        out.append(u8(g + rng.normal(0, noise, g.shape)))
+    return out
+
+
 def run_cli(capsys, *argv):
     """(exit status, stderr) of ``lbganim ARGV`` run in this process; a raised exception
     would be a traceback (argparse's exit is a status)."""

@@ -16,13 +16,14 @@ The marks grow by ``active_grow`` dot spacings (the neighbouring cells, whose ce
 the changes reshape); the dots under them are the frame's active set. The flow below
 ``flow_threshold`` is set to zero, so its noise in still areas does not shake dots.
 
-The grey and darkness these tests read are, where the picture does not change, running
-means over the last frames (:meth:`ActiveGrid.steady`): a camera's sensor noise moves
-a light place's darkness by more than the tone wake's share of itself from one frame
-to the next, and every such wake woke the dots around it, whose cells the tone rule
-then split or removed (on a noisy static-camera clip the still floor had 4 births and
-4 deaths a frame over 3.8k dots, each moving the dozen dots around it by about a
-pixel: tone flicker twice the input's there).
+Where the picture does not change, the tone wake (:class:`lbganim.video.animate.Animator`)
+reads the darkness of a running mean of the grey over the last frames
+(:meth:`ActiveGrid.steady`): a camera's sensor noise moves a light place's darkness by
+more than the tone wake's share of itself from one frame to the next, and every such
+wake woke the dots around it, whose cells the tone rule then split or removed (on a
+noisy static-camera clip the still floor had 4 births and 4 deaths a frame over 3.8k
+dots, each moving the dozen dots around it by about a pixel: tone flicker twice the
+input's there). The grey test's threshold is well above the noise of a cell's grey.
 """
 from __future__ import annotations
 

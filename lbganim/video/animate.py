@@ -10,7 +10,10 @@ other dots stay exactly where they are and their cells are not computed.
 The flow is kept only where the frames show motion (:mod:`lbganim.video.motion`: a fast
 flow's noise and its halos around moving objects would shake the still dots), and a dot
 that the frame's iterations moved by less than ``move_threshold`` returns to where the
-flow put it, so settled areas keep still.
+flow put it, so settled areas keep still. Where the picture does not change, the tone
+wake reads the darkness of the running mean of its grey
+(:meth:`lbganim.video.active.ActiveGrid.steady`), so a camera's sensor noise wakes no
+dots; where it is still and the tone is off (``tone_repair``), the next frame works there.
 
 Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
 mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
@@ -335,22 +338,23 @@ class Animator:
         keep = inside(xy, w, h)
         cells = still = None
         if use_active:
-            coarse, dark = motion.coarse_grey, motion.coarse_darkness
+            dark = motion.coarse_darkness
             if needs_frames:
-                # a camera's frames: where they do not change, their means (sensor noise wakes
-                # no dots; lbganim.video.active.ActiveGrid.steady). Procedural frames have no noise
-                coarse, still = grid.steady(coarse, motion.coarse_flow, frames=ap.still_frames,
-                                            flow_threshold=ap.flow_threshold,
-                                            change_threshold=ap.change_threshold)
+                # a camera's frames: where they do not change, the tone wake reads the darkness
+                # of their running means (sensor noise wakes no dots; ActiveGrid.steady; the grey
+                # test's threshold is well above the noise). Procedural frames have no noise
+                mean, still = grid.steady(motion.coarse_grey, motion.coarse_flow, frames=ap.still_frames,
+                                          flow_threshold=ap.flow_threshold,
+                                          change_threshold=ap.change_threshold)
                 if still is not None and dark is not None:
-                    # the means' darkness (elsewhere the frame's, the same function of the grey)
+                    # (elsewhere the mean is the frame's grey, and its darkness the frame's)
                     dark = dark.copy()
-                    dark[still] = self._coarse_darkness(coarse[still])
+                    dark[still] = self._coarse_darkness(mean[still])
             if ap.tone_wake > 0:
                 self.unsettled = np.concatenate([self.unsettled, self._tone_changed(dark)])
             cells = grid.mark(grey_u8, motion.coarse_flow, self.unsettled, flow_threshold=ap.flow_threshold,
                               change_threshold=ap.change_threshold, grow=ap.active_grow,
-                              coarse=coarse)
+                              coarse=motion.coarse_grey)
             if ap.tone_wake > 0:
                 # the reference's darkness follows the reference (mark renews it in `cells`)
                 self._reference_darkness = (grid.reference, np.where(cells, dark,
