@@ -10,7 +10,10 @@ other dots stay exactly where they are and their cells are not computed.
 The flow is kept only where the frames show motion (:mod:`lbganim.video.motion`: a fast
 flow's noise and its halos around moving objects would shake the still dots), and a dot
 that the frame's iterations moved by less than ``move_threshold`` returns to where the
-flow put it, so settled areas keep still.
+flow put it, so settled areas keep still. Where the picture does not change, the tone
+wake reads the darkness of the running mean of its grey
+(:meth:`lbganim.video.active.ActiveGrid.steady`), so a camera's sensor noise wakes no
+dots; where it is still and the tone is off (``tone_repair``), the next frame works there.
 
 Each iteration keeps the fixed wide band [frame_lower, frame_upper], so a cell whose
 mass is anywhere near its ink keeps its dot (coherence), and adds births and deaths
@@ -186,6 +189,9 @@ class Animator:
                    unsettled=np.asarray(self.unsettled, np.float64).reshape(-1, 2))
         if self.grid is not None and self.grid.reference is not None:
             out.update(grid_spacing=np.float64(self.grid.spacing), reference=self.grid.reference)
+            if self.grid.steady_count is not None and (self.grid.steady_count > 1).any():
+                # else they are the frame's own grey: restore starts them there
+                out.update(steady_grey=self.grid.steady_grey, steady_count=self.grid.steady_count)
         return out
 
     def restore(self, points: dict, grey_u8: np.ndarray, width: int, height: int):
@@ -201,6 +207,11 @@ class Animator:
         if "reference" in points:
             self.grid = ActiveGrid(width, height, float(points["grid_spacing"]))
             self.grid.reference = np.asarray(points["reference"], np.float32)
+            if "steady_grey" in points:
+                self.grid.steady_grey = np.asarray(points["steady_grey"], np.uint16)
+                self.grid.steady_count = np.asarray(points["steady_count"], np.uint8)
+            else:  # a frame converged, or one whose means were its own grey
+                self.grid.restart(self.grid.coarse(grey_u8))
         else:
             self.grid = None
 
@@ -325,16 +336,28 @@ class Animator:
         xy = prev.xy + disp
         h, w = rho.shape
         keep = inside(xy, w, h)
-        cells = None
+        cells = still = None
         if use_active:
+            dark = motion.coarse_darkness
+            if needs_frames:
+                # a camera's frames: where they do not change, the tone wake reads the darkness
+                # of their running means (sensor noise wakes no dots; ActiveGrid.steady; the grey
+                # test's threshold is well above the noise). Procedural frames have no noise
+                mean, still = grid.steady(motion.coarse_grey, motion.coarse_flow, frames=ap.still_frames,
+                                          flow_threshold=ap.flow_threshold,
+                                          change_threshold=ap.change_threshold)
+                if still is not None and dark is not None:
+                    # (elsewhere the mean is the frame's grey, and its darkness the frame's)
+                    dark = dark.copy()
+                    dark[still] = self._coarse_darkness(mean[still])
             if ap.tone_wake > 0:
-                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(motion.coarse_darkness)])
+                self.unsettled = np.concatenate([self.unsettled, self._tone_changed(dark)])
             cells = grid.mark(grey_u8, motion.coarse_flow, self.unsettled, flow_threshold=ap.flow_threshold,
                               change_threshold=ap.change_threshold, grow=ap.active_grow,
                               coarse=motion.coarse_grey)
             if ap.tone_wake > 0:
                 # the reference's darkness follows the reference (mark renews it in `cells`)
-                self._reference_darkness = (grid.reference, np.where(cells, motion.coarse_darkness,
+                self._reference_darkness = (grid.reference, np.where(cells, dark,
                                                                      self._reference_darkness[1]))
         t["advect"] = time.perf_counter() - t1
         t0 = time.perf_counter()
@@ -372,6 +395,10 @@ class Animator:
         if use_active:
             self.unsettled = _unsettled(start_xy, start_ids, res.xy, res.id,
                                         ap.move_threshold * self.grid.spacing)
+            if ap.tone_repair > 0 and still is not None and len(res.xy):
+                # where the picture is still (elsewhere it moves or changes, and is worked on)
+                off = _tone_off(res, ap)
+                self.unsettled = np.concatenate([self.unsettled, off[still.ravel()[grid.cell_of(off)]]])
         t["stipple"] = time.perf_counter() - t0
         done = sum(st.history.points)
         return FrameResult(index, res, advected=int(keep.sum()), timings=t,
@@ -487,6 +514,25 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
     d = xy1[idx] - xy0[src]
     small = np.hypot(d[:, 0], d[:, 1]) < threshold
     xy1[idx[small]] = xy0[src[small]]
+
+
+def _tone_off(res: Result, ap: AnimateParams) -> np.ndarray:
+    """Where a frame's dots leave the tone off: the dots whose neighbourhood's mass over
+    ink (:func:`lbganim.video.tone.regional_ratio`, from every cell's last mass/ink ratio)
+    is off by more than ``tone_repair``. The next frame works there, and its tone rule
+    brings the neighbourhood back within ``tone_tolerance``. Without it a still place is
+    worked on only when the picture changes, and keeps the tone error its first frame
+    left (where a camera's sensor noise woke dots at random, their tone rule refined a
+    static-camera clip's floor to 0.89x a still's tone error, at 1.4x the input's
+    flicker)."""
+    from ..stipple import ink
+    from .tone import regional_ratio
+
+    k = ink(np.asarray(res.diameter, np.float64))
+    mass = np.asarray(res.mass_ratio, np.float64) * k
+    sigma = ap.tone_radius * math.sqrt(res.width * res.height / len(res.xy))
+    r = regional_ratio(res.xy, mass, k, res.width, res.height, sigma)
+    return np.asarray(res.xy, np.float64)[np.abs(r - 1.0) > ap.tone_repair]
 
 
 def _unsettled(xy0, ids0, xy1, ids1, threshold) -> np.ndarray:
