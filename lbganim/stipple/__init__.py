@@ -198,9 +198,12 @@ class Stippler:
             visit = np.ascontiguousarray(order[sites[order]])  # bucket order: cache locality
             found = empty
             if self.cache_neighbours:
-                # the cells not computed keep the lists they had (or are searched afresh)
+                # the cells not computed keep the lists they had (or are searched afresh);
+                # a computed cell's list is read before it is written, by the same thread,
+                # so the lists are rewritten in place (a copy of every list cost more than
+                # a static frame's few cells)
                 if known is not None:
-                    found = known.copy()
+                    found = known
                 else:
                     found = np.full((n, V.MAX_NEIGHBOURS), -1, np.int32)
                     found[:, 0] = V.UNKNOWN
@@ -361,12 +364,14 @@ class Stippler:
         self.history.append(len(act), splits, removals, err, lower, upper)
         self.next_id += splits
         if self._neighbours is not None:
-            # as in step(): the kept points first, then the active cells' new points
+            # as in step(): the kept points first, then the active cells' new points; the
+            # kept points are never computed again (they stay inactive), so their lists
+            # are not carried (-1: unknown), only the active cells' lists, which name them
             m = len(act)
             count = np.ones(m, np.int64)
             first = np.empty(m, np.int64)
             first[rest] = np.arange(len(rest))
-            parent = rest.astype(np.int64)
+            parent = np.full(len(rest), -1, np.int64)
             if n:
                 count[idx] = counts
                 first[idx] = len(rest) + np.cumsum(counts) - counts
