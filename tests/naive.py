@@ -231,16 +231,17 @@ def regional_ratio(xy, mass, ink, width, height, sigma):
     n = len(xy)
     if n == 0:
         return np.zeros(0)
-    block = max(1.0, sigma / 3.0)
+    block = max(1.0, sigma / 2.0)
     gw = max(1, int(math.ceil(width / block)))
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh
     corners = _corners(np.asarray(xy, np.float64), sx, sy, gw, gh)
+    # every point's four corners in turn
+    flat = np.stack([idx for idx, _ in corners], axis=1).ravel()
     grids = []
     for values in (mass, ink):
         g = np.zeros(gw * gh)
-        for idx, wgt in corners:
-            g += np.bincount(idx, weights=wgt * values, minlength=gw * gh)
+        np.add.at(g, flat, np.stack([wgt * values for _, wgt in corners], axis=1).ravel())
         g = cv2.GaussianBlur(g.reshape(gh, gw), (0, 0), sigma / block,
                              borderType=cv2.BORDER_REFLECT).ravel()
         grids.append(sum(g[idx] * wgt for idx, wgt in corners))

@@ -40,20 +40,15 @@ def _corner(x, y, sx, sy, gw, gh, k):
 @jit_exact
 def splat_bilinear(xy, values, sx, sy, gw, gh, out):
     """``out`` (gh * gw,) float64, written: the points' ``values`` spread on the grid by
-    their bilinear weights; the sums of ``numpy.bincount`` per corner, added corner by
-    corner, so bit for bit the grid the numpy code made."""
-    n = xy.shape[0]
-    part = np.zeros(out.shape[0])
+    their bilinear weights, added point by point, corner by corner (the order of
+    ``numpy.add.at`` over the points' four corners in turn, ``tests/naive.py``)."""
     for q in range(out.shape[0]):
         out[q] = 0.0
-    for k in range(4):
-        for q in range(part.shape[0]):
-            part[q] = 0.0
-        for p in range(n):
+    for p in range(xy.shape[0]):
+        v = values[p]
+        for k in range(4):
             idx, w = _corner(xy[p, 0], xy[p, 1], sx, sy, gw, gh, k)
-            part[idx] += w * values[p]
-        for q in range(out.shape[0]):
-            out[q] += part[q]
+            out[idx] += w * v
 
 
 @jit_exact

@@ -397,13 +397,15 @@ class Animator:
         return grid.centres()[off.ravel()]
 
     def _coarse_darkness(self, coarse_grey) -> np.ndarray:
-        """The darkness of a coarse grey (the grid's cell means, in [0, 1])."""
+        """The darkness (float64) of a coarse grey (the grid's cell means, in [0, 1]: 8-bit
+        levels over 255, :meth:`lbganim.video.active.ActiveGrid.coarse`), read from the
+        256-level table (np.interp between its levels cost six times as much)."""
         if self._lut is None:
             from ..density import darkness_table
 
             self._lut = darkness_table(self.dp)
-        levels = np.arange(256, dtype=np.float32) / 255.0
-        return np.interp(coarse_grey, levels, self._lut)
+        level = np.rint(np.asarray(coarse_grey, np.float32) * np.float32(255.0)).astype(np.intp)
+        return self._lut[np.clip(level, 0, 255)].astype(np.float64)
 
     # -- what a frame derives from its frames alone --------------------------------------
     def motion(self, prev_grey_u8, grey_u8, flow, index: int, grid) -> Motion:

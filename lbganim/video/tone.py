@@ -24,7 +24,7 @@ def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=N
         dot's ink (pixel^2 units); sigma : the blur in pixels (a few dot spacings).
 
     The splat and the gather are kernels (:mod:`lbganim.kernels.active`) with the same
-    sums as a splat of each corner's weights with ``numpy.bincount``; the gather reads only the points
+    sums as ``numpy.add.at`` of the points' corner weights; the gather reads only the points
     asked for, so an iteration over a few active cells does not read the others.
     """
     import cv2
@@ -35,7 +35,9 @@ def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=N
     which = np.arange(n, dtype=np.int64) if which is None else np.ascontiguousarray(which, np.int64)
     if n == 0 or len(which) == 0:
         return np.zeros(len(which))
-    block = max(1.0, sigma / 3.0)  # the blur spans three grid cells: smooth enough
+    # the blur spans two grid cells: the bilinear splat and gather widen it by 4 %, and
+    # the grid is small (at three cells the grid and its blur cost twice as much)
+    block = max(1.0, sigma / 2.0)
     gw = max(1, int(math.ceil(width / block)))
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh
