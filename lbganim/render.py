@@ -17,7 +17,7 @@ def xml_text(text) -> str:
 
 
 def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0, style=None, ids=None,
-           layer=0) -> np.ndarray:
+           layer=0, serial: bool = False) -> np.ndarray:
     """uint8 (round(H*scale), round(W*scale)) image of black dots on white.
 
     Parameters
@@ -26,6 +26,7 @@ def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0, style=None,
     scale : output pixels per input pixel. dot_scale : drawn / ink diameter.
     style : a :class:`lbganim.styles.Style` (dashes, glyphs, line), None for round dots;
     ids (the dots' ids) and layer (an ink's number) let it keep its strokes between frames.
+    serial: round dots drawn on the calling thread alone (a thread beside the stippler's).
     """
     if style is not None:
         return style.raster(xy, diameter, width, height, ids=ids, scale=scale, dot_scale=dot_scale,
@@ -39,7 +40,7 @@ def raster(xy, diameter, width, height, *, scale=1.0, dot_scale=1.0, style=None,
     start = np.empty((h + K.BAND - 1) // K.BAND + 1, np.int64)
     order = K.band_index(xy, radius, start)
     out = np.empty((h, w), np.uint8)
-    K.draw(xy, radius, start, order, out)  # drawn and converted to 8 bits per band
+    (K.draw_serial if serial else K.draw)(xy, radius, start, order, out)  # 8 bits per band
     return out
 
 

@@ -73,6 +73,7 @@ def warmup():
     st = Stippler(rho, StippleParams(size=2.0, max_iterations=3, relax_iterations=1))
     res = st.run()
     raster(res.xy, res.diameter, 8, 8)
+    raster(res.xy, res.diameter, 8, 8, serial=True)  # a video's frames, drawn on its encoder thread
     density_tables(rho, st.params, parallel=False)  # an animation's, made on its prefetch thread
 
 

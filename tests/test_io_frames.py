@@ -515,6 +515,29 @@ def test_background_sink_propagates_worker_exception():
         sink.close()
 
 
+def test_background_sink_draws_later_frames_on_its_worker():
+    inner = RecordingSink(fail_at=4)
+    drawn_on = set()
+
+    def make(i):
+        drawn_on.add(threading.current_thread().name)
+        return np.full((H, W), i, np.uint8)
+
+    sink = BackgroundSink(inner, maxsize=2)
+    for i in range(3):
+        sink.write_later(lambda i=i: make(i))
+    sink.write(np.full((H, W), 3, np.uint8))  # plain frames keep their place among them
+    sink.close()
+    assert [int(f[0, 0]) for f in inner.frames] == [0, 1, 2, 3]
+    assert threading.current_thread().name not in drawn_on | inner.thread_names
+    # a failing writer reaches the caller as with plain frames
+    sink = BackgroundSink(RecordingSink(fail_at=1))
+    with pytest.raises(OSError, match="disk full"):
+        for i in range(50):
+            sink.write_later(lambda i=i: make(i))
+        sink.close()
+
+
 def test_background_sink_with_mp4(tmp_path):
     out = tmp_path / "bg.mp4"
     with BackgroundSink(open_sink(out, fps=FPS)) as sink:

@@ -48,3 +48,12 @@ def test_svg_circles_carry_the_points():
     assert root.get("viewBox") == "0 0 10 8"
     assert [(float(c.get("cx")), float(c.get("cy")), float(c.get("r"))) for c in circles] == \
         [(1.25, 2.5, 1.0), (3.0, 4.0, 0.5)]
+
+
+def test_serial_kernel_draws_the_same_bytes(rng):
+    # a video's frames are drawn by the serial kernel on its encoder thread; its PNG
+    # sequences and stills by the parallel one: the same pictures
+    xy = rng.random((3000, 2)) * (301, 170)
+    d = rng.uniform(0.5, 7.0, 3000)
+    for kw in ({}, {"scale": 1.7, "dot_scale": 0.8}):
+        assert np.array_equal(raster(xy, d, 301, 170, serial=True, **kw), raster(xy, d, 301, 170, **kw))

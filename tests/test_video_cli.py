@@ -168,6 +168,49 @@ def test_video_gif_png_svg_outputs(render, clip):
     assert not leftovers(render)
 
 
+def test_a_video_alone_is_drawn_on_its_encoder_thread_to_the_same_file(clip, tmp_path, capsys):
+    # with one video and no picture sequence its frames are drawn beside the stippling
+    # (lbganim.video.pipeline.FrameWriter.later); a PNG sequence beside it draws them on
+    # the frame loop's thread: the same H.264 bytes
+    import lbganim.io.sinks as sinks
+
+    drawn_later = []
+    write_later = sinks.BackgroundSink.write_later
+
+    def spy(self, make_frame):
+        drawn_later.append(1)
+        write_later(self, make_frame)
+
+    sinks.BackgroundSink.write_later = spy
+    try:
+        alone, beside = tmp_path / "alone.mp4", tmp_path / "beside.mp4"
+        assert run_cli(capsys, "video", clip, "-o", alone, *FAST)[0] == 0
+        assert len(drawn_later) == N
+        assert run_cli(capsys, "video", clip, "-o", beside, "-o", f"{tmp_path / 'png'}/", *FAST)[0] == 0
+        assert len(drawn_later) == N
+    finally:
+        sinks.BackgroundSink.write_later = write_later
+    assert alone.read_bytes() == beside.read_bytes()
+
+
+def test_the_prefetch_thread_runs_at_a_lower_priority():
+    import threading
+
+    from lbganim.video.pipeline import PREFETCH_NICE, _Ahead
+
+    if not hasattr(os, "getpriority"):
+        pytest.skip("no per-thread priorities here")
+
+    def items():
+        yield os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    ahead = _Ahead(items(), 1)
+    seen = next(ahead)
+    ahead.close()
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    assert seen == min(mine + PREFETCH_NICE, 19)
+
+
 def test_config_written_next_to_video_and_in_points_dir(render):
     from lbganim.params import read_toml
 

@@ -178,7 +178,7 @@ class BackgroundSink(FrameSink):
             if self._error is not None or self._dropping:
                 continue
             try:
-                self.sink.write(item)
+                self.sink.write(item() if callable(item) else item)
             except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
                 self._error = exc
 
@@ -192,6 +192,15 @@ class BackgroundSink(FrameSink):
             raise LbganimError(f"{self.path}: write to a closed sink")
         self._raise_pending()
         self._queue.put(np.array(frame, copy=True) if self.copy else frame)
+        self.frames_written += 1
+
+    def write_later(self, make_frame) -> None:
+        """Queue a frame that ``make_frame()`` draws on the worker thread (its inputs must
+        not change afterwards); re-raises an earlier worker exception."""
+        if self.closed:
+            raise LbganimError(f"{self.path}: write to a closed sink")
+        self._raise_pending()
+        self._queue.put(make_frame)
         self.frames_written += 1
 
     def _join(self):

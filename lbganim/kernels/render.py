@@ -42,8 +42,7 @@ def _to_u8(v):
     return np.uint8(v * np.float32(255.0) + np.float32(0.5))
 
 
-@pjit
-def draw(xy, radius, start, order, out):
+def _draw(xy, radius, start, order, out):
     """Black disks on white, converted to 8 bits, in one pass per band.
 
     ``out`` uint8 (H, W) is written. Coverage of a pixel is its centre's signed distance
@@ -99,3 +98,9 @@ def draw(xy, radius, start, order, out):
         for row in range(r1 - r0):
             for c in range(w):
                 out[r0 + row, c] = _to_u8(band[row, c])
+
+
+draw = pjit(_draw)
+#: the same on the calling thread alone, for a thread beside the stippler's kernels (a
+#: video's encoder thread: no parallel launch from two threads at once)
+draw_serial = jit(_draw)

@@ -23,6 +23,8 @@ cleanup of a stopped frame (``remove_temporaries``).
 """
 from __future__ import annotations
 
+import functools
+import os
 import queue
 import sys
 import threading
@@ -47,6 +49,9 @@ VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
 ENCODER = dict(preset="ultrafast", crf=18)
 #: frames decoded, converted to density and given their flow ahead of the stippler
 PREFETCH = 2
+#: the prefetch thread's nice increment: on two cores the stippler's kernels use both,
+#: and the frames ahead are made in the gaps between them (the serial parts of a frame)
+PREFETCH_NICE = 10
 POINTS_NAME = "frame_{:06d}.npz"
 
 
@@ -144,6 +149,7 @@ class _Ahead:
         return False
 
     def _run(self):
+        _lower_priority(PREFETCH_NICE)
         try:
             for item in self._items:
                 if not self._put(("item", item)):
@@ -166,6 +172,16 @@ class _Ahead:
     def close(self):
         self._stop.set()
         self._thread.join()
+
+
+def _lower_priority(increment: int) -> None:
+    """Lower the calling thread's scheduling priority by ``increment`` (nice is per thread
+    on Linux); nothing where the system does not allow it."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(os.getpriority(os.PRIO_PROCESS, tid) + increment, 19))
+    except (AttributeError, OSError):
+        pass
 
 
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
@@ -435,13 +451,23 @@ class FrameWriter:
             raise
         self.seqs = [o for o in outputs if o.kind not in SINGLE_FILES]
         self.stills = [o for o in outputs if o.kind == "still"]
+        #: round black dots for one video only: drawn on its encoder thread
+        self.later = (len(self.sinks) == 1 and not self.stills and self.style is None
+                      and getattr(animator, "inks", None) is None
+                      and not any(o.kind == "png" for o in self.seqs))
 
     def write(self, n: int, dots) -> None:
         """Frame ``n``'s dots (a points-file mapping: ``xy``, ``diameter``, ``ink`` optional)."""
         xy, diameter, ink = dots["xy"], dots["diameter"], dots.get("ink")
         sty = {} if self.style is None else {"style": self.style, "ids": dots.get("id")}
         img = None
-        if self.sinks or self.stills or any(o.kind == "png" for o in self.seqs):
+        if self.later:
+            # one video and nothing else drawn: its frame is drawn on its encoder thread,
+            # beside the next frame's stippling (copies: nothing may change them meanwhile)
+            self.sinks[0].write_later(functools.partial(
+                raster, np.array(xy, np.float64), np.array(diameter, np.float64), self.w, self.h,
+                scale=self.rp.scale, dot_scale=self.rp.dot_scale, serial=True))
+        elif self.sinks or self.stills or any(o.kind == "png" for o in self.seqs):
             img = self.draw_raster(xy, diameter, ink, self.w, self.h, scale=self.rp.scale,
                                    dot_scale=self.rp.dot_scale, **sty)
             for s in self.sinks:
