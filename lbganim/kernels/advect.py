@@ -4,12 +4,11 @@ Validation (shapes, dtypes, finiteness) lives in :mod:`lbganim.flow`; this
 module only computes.
 """
 import numpy as np
-from numba import prange
 
-from ._jit import pjit
+from ._jit import jit
 
 
-@pjit
+@jit
 def sample_flow_bilinear(xy, flow, out):
     """Sample ``flow`` bilinearly at each point, clamping at the borders.
 
@@ -32,15 +31,15 @@ def sample_flow_bilinear(xy, flow, out):
     is (x - 0.5, y - 0.5). Clamping that position to [0, W-1] x [0, H-1] is the
     same as bilinear interpolation with edge replication: points in the outer
     half pixel (or outside the image) get the nearest edge value instead of an
-    extrapolation. Each point writes only its own row of ``out``, so the
-    parallel loop has no shared state.
+    extrapolation. Serial: a few loads a point, less than the cost of starting
+    threads (a frame's dots are sampled once, beside the prefetch thread).
     """
     n = xy.shape[0]
     h = flow.shape[0]
     w = flow.shape[1]
     umax = w - 1.0
     vmax = h - 1.0
-    for i in prange(n):
+    for i in range(n):
         u = xy[i, 0] - 0.5
         v = xy[i, 1] - 0.5
         u = min(max(u, 0.0), umax)

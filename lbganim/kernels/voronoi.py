@@ -645,9 +645,12 @@ def cell_stats_cached(xy, width, height, grid, tables, ss, use_extra, cand, neig
             _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi, stats)
 
 
-@pjit
+@jit
 def carry_neighbours(neighbours, parent, first, count, cand):
     """Carry neighbour lists over to a new point set, as candidates for the next pass.
+
+    Serial: a few loads and stores a point, less than the cost of starting threads
+    (beside an animation's busy threads a parallel start may wait for a free core).
 
     Parameters
     ----------
@@ -665,7 +668,7 @@ def carry_neighbours(neighbours, parent, first, count, cand):
         same cells); ``UNKNOWN`` first where nothing is known.
     """
     k_max = cand.shape[1]
-    for m in numba.prange(parent.shape[0]):
+    for m in range(parent.shape[0]):
         p = parent[m]
         if p < 0 or neighbours[p, 0] == UNKNOWN:
             cand[m, 0] = UNKNOWN
