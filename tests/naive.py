@@ -231,7 +231,7 @@ def regional_ratio(xy, mass, ink, width, height, sigma):
     n = len(xy)
     if n == 0:
         return np.zeros(0)
-    block = max(1.0, sigma / 2.0)
+    block = max(1.0, sigma / 3.0)
     gw = max(1, int(math.ceil(width / block)))
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh

@@ -424,15 +424,18 @@ class Animator:
         return grid.centres()[off.ravel()]
 
     def _coarse_darkness(self, coarse_grey) -> np.ndarray:
-        """The darkness (float64) of a coarse grey (the grid's cell means, in [0, 1]: 8-bit
-        levels over 255, :meth:`lbganim.video.active.ActiveGrid.coarse`), read from the
-        256-level table (np.interp between its levels cost six times as much)."""
+        """The darkness (float64) of a coarse grey (in [0, 1]: the grid's cell means, or
+        their running means, :meth:`lbganim.video.active.ActiveGrid.steady`), linear
+        between the 256 levels of the table (np.interp's values; it searches for the
+        levels, which took twice as long)."""
         if self._lut is None:
             from ..density import darkness_table
 
             self._lut = darkness_table(self.dp)
-        level = np.rint(np.asarray(coarse_grey, np.float32) * np.float32(255.0)).astype(np.intp)
-        return self._lut[np.clip(level, 0, 255)].astype(np.float64)
+        u = np.clip(np.asarray(coarse_grey, np.float64) * 255.0, 0.0, 255.0)
+        i = np.minimum(u.astype(np.intp), 254)
+        lut = self._lut.astype(np.float64)
+        return lut[i] + (u - i) * (lut[i + 1] - lut[i])
 
     # -- what a frame derives from its frames alone --------------------------------------
     def motion(self, prev_grey_u8, grey_u8, flow, index: int, grid) -> Motion:

@@ -35,9 +35,7 @@ def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=N
     which = np.arange(n, dtype=np.int64) if which is None else np.ascontiguousarray(which, np.int64)
     if n == 0 or len(which) == 0:
         return np.zeros(len(which))
-    # the blur spans two grid cells: the bilinear splat and gather widen it by 4 %, and
-    # the grid is small (at three cells the grid and its blur cost twice as much)
-    block = max(1.0, sigma / 2.0)
+    block = max(1.0, sigma / 3.0)  # the blur spans three grid cells: smooth enough
     gw = max(1, int(math.ceil(width / block)))
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh
