@@ -193,24 +193,6 @@ def test_a_video_alone_is_drawn_on_its_encoder_thread_to_the_same_file(clip, tmp
     assert alone.read_bytes() == beside.read_bytes()
 
 
-def test_the_prefetch_thread_runs_at_a_lower_priority():
-    import threading
-
-    from lbganim.video.pipeline import PREFETCH_NICE, _Ahead
-
-    if not hasattr(os, "getpriority"):
-        pytest.skip("no per-thread priorities here")
-
-    def items():
-        yield os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-
-    ahead = _Ahead(items(), 1)
-    seen = next(ahead)
-    ahead.close()
-    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-    assert seen == min(mine + PREFETCH_NICE, 19)
-
-
 def test_config_written_next_to_video_and_in_points_dir(render):
     from lbganim.params import read_toml
 

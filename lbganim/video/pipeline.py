@@ -24,7 +24,6 @@ cleanup of a stopped frame (``remove_temporaries``).
 from __future__ import annotations
 
 import functools
-import os
 import queue
 import sys
 import threading
@@ -49,9 +48,6 @@ VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
 ENCODER = dict(preset="ultrafast", crf=18)
 #: frames decoded, converted to density and given their flow ahead of the stippler
 PREFETCH = 2
-#: the prefetch thread's nice increment: on two cores the stippler's kernels use both,
-#: and the frames ahead are made in the gaps between them (the serial parts of a frame)
-PREFETCH_NICE = 10
 POINTS_NAME = "frame_{:06d}.npz"
 
 
@@ -149,7 +145,6 @@ class _Ahead:
         return False
 
     def _run(self):
-        _lower_priority(PREFETCH_NICE)
         try:
             for item in self._items:
                 if not self._put(("item", item)):
@@ -172,16 +167,6 @@ class _Ahead:
     def close(self):
         self._stop.set()
         self._thread.join()
-
-
-def _lower_priority(increment: int) -> None:
-    """Lower the calling thread's scheduling priority by ``increment`` (nice is per thread
-    on Linux); nothing where the system does not allow it."""
-    try:
-        tid = threading.get_native_id()
-        os.setpriority(os.PRIO_PROCESS, tid, min(os.getpriority(os.PRIO_PROCESS, tid) + increment, 19))
-    except (AttributeError, OSError):
-        pass
 
 
 def render_animation(frames, animator, outputs, *, fps, size, points_dir=None, resume=False,
