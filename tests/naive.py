@@ -242,8 +242,8 @@ def regional_ratio(xy, mass, ink, width, height, sigma):
     for values in (mass, ink):
         g = np.zeros(gw * gh)
         np.add.at(g, flat, np.stack([wgt * values for _, wgt in corners], axis=1).ravel())
-        g = cv2.GaussianBlur(g.reshape(gh, gw), (0, 0), sigma / block,
-                             borderType=cv2.BORDER_REFLECT).ravel()
+        g = cv2.GaussianBlur(g.reshape(gh, gw).astype(np.float32), (0, 0), sigma / block,
+                             borderType=cv2.BORDER_REFLECT).ravel().astype(np.float64)
         grids.append(sum(g[idx] * wgt for idx, wgt in corners))
     m, k = grids
     return m / np.maximum(k, 1e-12)

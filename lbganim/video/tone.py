@@ -44,8 +44,9 @@ def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=N
     for values in (mass, ink):
         g = np.empty(gw * gh)
         splat_bilinear(xy, np.ascontiguousarray(values, np.float64), sx, sy, gw, gh, g)
-        g = cv2.GaussianBlur(g.reshape(gh, gw), (0, 0), sigma / block,
-                             borderType=cv2.BORDER_REFLECT).ravel()
+        # blurred in float32 (twice as fast; the ratio needs six digits, not sixteen)
+        g = cv2.GaussianBlur(g.reshape(gh, gw).astype(np.float32), (0, 0), sigma / block,
+                             borderType=cv2.BORDER_REFLECT).ravel().astype(np.float64)
         out = np.empty(len(which))
         gather_bilinear(g, xy, which, sx, sy, gw, gh, out)
         grids.append(out)
