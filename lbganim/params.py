@@ -255,6 +255,13 @@ class AnimateParams(ParamGroup):
 
     section = "animate"
     frame_iterations: int = option(4, lo=1, hi=10, help="LBG iterations per frame after the first")
+    camera_iterations: int = option(3, lo=0, hi=10,
+                                    help="LBG iterations of a frame where most of the picture moves (a moving "
+                                         "camera, a zoom), with camera_overrelax (0: frame_iterations)")
+    camera_overrelax: float = option(1.5, lo=1.0, hi=1.9,
+                                     help="where the camera moves, a frame's kept dots move this many times the "
+                                          "way to their centroids (over-relaxed Lloyd steps: the same tone in "
+                                          "fewer iterations)")
     frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
     frame_balance: bool = option(True, help="the last-but-one split/remove iteration of a frame also splits/removes "
                                             "the most off (active) cells until the ink matches the tone "

@@ -7,6 +7,7 @@ spacing); it is compared with the tone error of the same frame stippled as a sti
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numba
@@ -410,3 +411,66 @@ def test_dim_footage_cut_restarts_the_shot():
     for t in (8, 9, 12):
         r, _ = ratio_to_still(results[t].result, rho_of(frames[t]), sp)
         assert r <= 1.25, (t, r)
+
+
+# --------------------------------------------------------------------------------------------------
+# a moving camera: fewer, over-relaxed iterations
+# --------------------------------------------------------------------------------------------------
+
+def test_camera_moves_when_most_of_the_picture_moves():
+    from lbganim.video.animate import camera_moves
+
+    f = np.zeros((10, 10, 2), np.float32)
+    assert not camera_moves(f, 0.25)
+    f[:, :6, 0] = 0.3  # 60 % of the cells move by 0.3 px
+    assert camera_moves(f, 0.25) and not camera_moves(f, 0.5)
+    f[:, :4] = 0.0  # 20 %: a mover on a still picture
+    assert not camera_moves(f, 0.25)
+
+
+def test_overrelax_moves_kept_points_past_their_centroids_only():
+    from lbganim.kernels.lbg import KEEP, REMOVE, SPLIT
+    from lbganim.stipple.cells import overrelax
+
+    xy = np.array([[10.0, 10.0], [20.0, 20.0], [30.0, 30.0], [0.5, 5.0]])
+    decision = np.array([KEEP, SPLIT, REMOVE, KEEP], np.int8)
+    counts = decision.astype(np.int64)
+    out = np.array([[11.0, 9.0], [19.0, 20.0], [21.0, 20.0], [0.1, 5.0]])  # KEEP, 2 children, KEEP
+    overrelax(out, xy, decision, counts, 1.5, 40.0, 40.0)
+    assert np.allclose(out[0], [11.5, 8.5])  # 1.5 times the way to the centroid
+    assert np.array_equal(out[1:3], [[19.0, 20.0], [21.0, 20.0]])  # a split's children stay
+    assert 0.0 < out[3, 0] < 1e-3 and out[3, 1] == 5.0  # kept inside the picture
+
+
+def test_a_moving_camera_frame_takes_fewer_over_relaxed_iterations_for_the_same_tone():
+    # pans: every frame is a moving-camera frame. The tone of one frame of a few hundred
+    # dots swings with the seed (0.84-1.35 of a still's here), so the mean over pictures
+    ap = AnimateParams()
+    plain = dataclasses.replace(ap, camera_iterations=0)
+    ratios = {"camera": [], "plain": []}
+    n, speed = 16, 1.3
+    for seed in (5, 6, 7):
+        big = smooth(seed, w=W + int(speed * n) + 8)
+        frames = [u8(np.stack([np.interp(np.arange(W) + 8.5 - speed * t, np.arange(big.shape[1]) + 0.5, big[r])
+                               for r in range(H)])) for t in range(n)]
+        flow = ExactFlow([np.full((H, W, 2), (speed, 0.0), np.float32)] * n)
+        for name, params in (("camera", ap), ("plain", plain)):
+            anim = Animator(SP, DP, params, flow)
+            counters = []
+            for t, f in enumerate(frames):
+                res = anim.frame(t, f).result
+                counters.append(anim.step_counter)
+                if t >= 4 and t % 3 == 1:
+                    ratios[name].append(ratio_to_still(res, rho_of(f), SP)[0])
+            want = ap.camera_iterations if name == "camera" else ap.frame_iterations
+            assert (np.diff(counters) == want).all(), (name, np.diff(counters))
+    camera, plain_mean = np.mean(ratios["camera"]), np.mean(ratios["plain"])
+    assert camera <= 1.05 * plain_mean, (camera, plain_mean)
+    # a still picture with a mover keeps the frame iterations
+    half, half_flow = half_moving_clip()
+    anim = Animator(SP, DP, ap, half_flow)
+    counters = []
+    for t, f in enumerate(half):
+        anim.frame(t, f)
+        counters.append(anim.step_counter)
+    assert (np.diff(counters) == ap.frame_iterations).all()

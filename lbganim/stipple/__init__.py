@@ -20,7 +20,7 @@ from ..kernels import lbg as K
 from ..kernels import voronoi as V
 from ..params import StippleParams
 from .cells import (MAX_POINTS, NeighbourCache, _carry_by_id, _density_tables, _tables_shape,  # noqa: F401
-                    density_tables, lbg_update)
+                    density_tables, lbg_update, overrelax)
 from .result import History, Result  # noqa: F401
 from .sizes import cell_diameters, ink
 
@@ -170,6 +170,9 @@ class Stippler:
         self.last_diameter = self.last_ratio = self.active = None
         self._pool = None
         self.freeze = 0.0
+        #: an active-set iteration moves each kept point this many times the way to its
+        #: centroid (1: Lloyd's step; an animation's moving-camera frames over-relax)
+        self.overrelax = 1.0
         if active is not None:
             if diameter is None or mass_ratio is None:
                 raise LbganimError("an active set needs the points' diameters and mass ratios")
@@ -361,6 +364,8 @@ class Stippler:
                 stats, target, lower, upper, self.ids[idx], self.next_id, self.width, self.height,
                 self.params.seed, self.step_counter, split=split, remove=remove,
                 balance_to=balance_to, fraction=fraction, adjust=adjust, balance_rest=rest_of_pool)
+            if self.overrelax != 1.0:
+                overrelax(out_xy, self.xy[idx], decision, counts, self.overrelax, self.width, self.height)
             err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
             splits = int((decision == K.SPLIT).sum())
             removals = int((decision == K.REMOVE).sum())

@@ -92,6 +92,17 @@ class NeighbourCache:
     lists: np.ndarray
 
 
+def overrelax(out_xy, xy, decision, counts, omega, width, height):
+    """Move the kept points of ``out_xy`` (an update's output: KEEP cells at their
+    centroids) to ``omega`` times the way from ``xy`` (where they were), in place, kept
+    inside the domain as the update keeps its points."""
+    kept = decision == K.KEEP
+    o = (np.cumsum(counts) - counts)[kept]
+    x0 = xy[kept]
+    margin = 1e-6 * max(width, height)
+    out_xy[o] = np.clip(x0 + omega * (out_xy[o] - x0), margin, (width - margin, height - margin))
+
+
 def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:
     """Candidate lists for the points with ``ids`` from a cache of other points, by id."""
     old = np.asarray(cache.ids, np.int64)

@@ -375,13 +375,20 @@ class Animator:
         n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
         lo, hi = ap.frame_lower, ap.frame_upper
         adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
-        for k in range(ap.frame_iterations):
+        iterations = ap.frame_iterations
+        if use_active and ap.camera_iterations and camera_moves(motion.coarse_flow, ap.flow_threshold):
+            # nearly every cell is worked on in every iteration: over-relaxed steps reach
+            # the same tone in fewer (on the camera-motion bench clip, 3 at 1.5 against 4
+            # plain: tone against stills mean 1.07 both, a fifth fewer cells computed)
+            iterations = ap.camera_iterations
+            st.overrelax = ap.camera_overrelax
+        for k in range(iterations):
             # the flow moved ink (a zoom spreads the dots, a fade lightens them): the
             # last-but-one split/remove iteration also gives births and deaths where the
             # cells are most off, so the count matches the tone (at the first one the
             # count drifts off again in a fade; at the last, neighbouring removals leave
             # holes that no iteration splits)
-            at = max(ap.frame_iterations - 2, 0)
+            at = max(iterations - 2, 0)
             balance = (self.sp.points or "tone") if ap.frame_balance and k == at else None
             # after the balance only the band acts (it splits the cells a removal left
             # too large); the tone rule would move the count off the balance again
@@ -497,6 +504,17 @@ class Animator:
                         float(ap.tone_tolerance), float(ap.tone_gain))
 
         return adjust
+
+
+def camera_moves(coarse_flow, flow_threshold: float) -> bool:
+    """Whether the flow moves most of the picture (more than
+    :data:`lbganim.video.motion.MOVING_PICTURE` of the grid's cells by ``flow_threshold``
+    px or more): a moving camera or a zoom, not a static camera with movers."""
+    from .motion import MOVING_PICTURE
+
+    f = np.asarray(coarse_flow, np.float32)
+    moved = f[..., 0] * f[..., 0] + f[..., 1] * f[..., 1] >= np.float32(flow_threshold * flow_threshold)
+    return bool(moved.mean() > MOVING_PICTURE)
 
 
 def _grid_key(grid) -> tuple:
