@@ -321,3 +321,43 @@ def ramp_frames(folder, n=4):
     for k in range(n):
         write_png(folder / f"f{k}.png", ramp(shift=2 * k))
     return folder
+
+
+def at_thread_counts(run, counts=(1, 2)):
+    """``run()``'s results with numba at each of ``counts`` threads (skips the test where
+    numba has fewer threads than the largest)."""
+    import numba
+    import pytest
+
+    if numba.config.NUMBA_NUM_THREADS < max(counts):
+        pytest.skip("numba has a single thread")
+    n0 = numba.get_num_threads()
+    out = []
+    try:
+        for t in counts:
+            numba.set_num_threads(t)
+            out.append(run())
+    finally:
+        numba.set_num_threads(n0)
+    return out
+
+
+def flicker_run(frames, anim):
+    """``frames`` through the animator ``anim`` as ``lbganim.bench.tone`` runs them: (tone
+    flicker over the input's, summed over the frames; lowest id survival; each frame's
+    points), both metrics compensated with each frame's own flow."""
+    from lbganim.metrics import coherence as M
+    from lbganim.video.animate import prepare_frames
+
+    num = den = 0.0
+    prev, surv, out = None, [], []
+    for index, prep in prepare_frames(enumerate(frames), anim):
+        pts = points(anim.frame(index, prepared=prep).result)
+        if prev is not None:
+            f = M.flicker(prev[0], pts, prev[1], prep.rho, prep.flow)
+            num += f["flicker_tone_abs"]
+            den += f["flicker_tone_input"]
+            surv.append(M.pair(prev[0], pts, prep.flow)["survival"])
+        prev = (pts, prep.rho)
+        out.append(pts)
+    return num / den, min(surv), out

@@ -16,7 +16,7 @@ from lbganim.params import StippleParams
 from lbganim.stipple import Stippler, ink
 from lbganim.stipple import stipple_image as stipple
 
-from helpers import smooth_noise
+from helpers import at_thread_counts, smooth_noise
 
 HOPPER = Path(__file__).resolve().parents[1] / "samples" / "hopper.jpg"
 
@@ -363,19 +363,8 @@ def test_split_jitter_depends_on_seed(hopper_small):
 
 
 def test_thread_count_does_not_change_the_result(hopper_small):
-    import numba
-
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("numba has a single thread")
-    n0 = numba.get_num_threads()
-    out = []
-    try:
-        for t in (1, 2):
-            numba.set_num_threads(t)
-            out.append(stipple(None, density=hopper_small, size=2.5,
-                               size_model="greyscale", size_min=2.0, size_max=4.0))
-    finally:
-        numba.set_num_threads(n0)
+    out = at_thread_counts(lambda: stipple(None, density=hopper_small, size=2.5,
+                                           size_model="greyscale", size_min=2.0, size_max=4.0))
     assert same(*out)
 
 

@@ -10,6 +10,7 @@ from lbganim.params import StippleParams
 from lbganim.stipple import Stippler, ink
 from lbganim.stipple.start import THRESHOLD_JITTER, dither_points, expected_dots
 
+from helpers import at_thread_counts
 from naive import dither_reference
 
 RAMP_W, RAMP_H, RAMP_DOTS = 256, 64, 600
@@ -91,18 +92,7 @@ def test_dither_start_is_reproducible_from_the_seed(qramp):
 
 
 def test_thread_count_does_not_change_the_dither_start(qramp):
-    import numba
-
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("numba has a single thread")
-    n0 = numba.get_num_threads()
-    out = []
-    try:
-        for t in (1, 2):
-            numba.set_num_threads(t)
-            out.append(_run(qramp, seed=2)[1])
-    finally:
-        numba.set_num_threads(n0)
+    out = at_thread_counts(lambda: _run(qramp, seed=2)[1])
     assert np.array_equal(out[0].xy, out[1].xy) and np.array_equal(out[0].id, out[1].id)
 
 

@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 
 from lbganim.flow import make_flow
-from lbganim.metrics import coherence as M
 from lbganim.params import StippleParams
 from lbganim.video.active import STEADY_SCALE, ActiveGrid
-from lbganim.video.animate import AnimateParams, Animator, prepare_frames
+from lbganim.video.animate import AnimateParams, Animator
 
-from helpers import DP, ExactFlow, noisy_floor_clip, points, ratio_to_still
+from helpers import DP, ExactFlow, flicker_run, noisy_floor_clip, points, ratio_to_still
 
 KW = dict(flow_threshold=0.25, change_threshold=0.03)
 
@@ -54,18 +53,7 @@ def stipple(frames, flow=None, **over):
     """(tone flicker over the input's, as lbganim.bench.tone sums it; lowest id survival;
     each frame's points), with the DIS flow or ``flow``."""
     anim = Animator(StippleParams(size=3.0), DP, AnimateParams(**over), flow or make_flow("dis-fast"))
-    num = den = 0.0
-    prev, surv, out = None, [], []
-    for index, prep in prepare_frames(enumerate(frames), anim):
-        pts = points(anim.frame(index, prepared=prep).result)
-        if prev is not None:
-            f = M.flicker(prev[0], pts, prev[1], prep.rho, prep.flow)
-            num += f["flicker_tone_abs"]
-            den += f["flicker_tone_input"]
-            surv.append(M.pair(prev[0], pts, prep.flow)["survival"])
-        prev = (pts, prep.rho)
-        out.append(pts)
-    return num / den, min(surv), out
+    return flicker_run(frames, anim)
 
 
 def test_sensor_noise_on_a_still_floor_wakes_no_dots():

@@ -25,7 +25,7 @@ from lbganim.params import StippleParams
 from lbganim.stipple import Stippler
 from lbganim.video.tone import regional_ratio
 
-from helpers import (DP, TONE_H, TONE_SP, TONE_W, ExactFlow, half_moving_clip, points, ratio_to_still, rho_of, run,
+from helpers import (DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip, points, ratio_to_still, rho_of, run,
                      smooth, smooth_noise, u8)
 
 W, H, SP = TONE_W, TONE_H, TONE_SP  # about 150 dots on a mid-grey picture
@@ -377,23 +377,11 @@ def test_static_camera_flicker_with_a_walker():
     around the walker carried that halo into the still dots beside it, which drifted and
     were pulled back: 1.46x the input's flicker here (1.73x on a 384x288 clip with two
     walkers). The kept region is closed instead (its holes fill, no rim grows): 1.16x."""
-    from lbganim.video.animate import prepare_frames
-
     frames = walker_clip()
     anim = Animator(StippleParams(size=3.0), DP, AnimateParams(), make_flow("dis-fast"))
-    num = den = 0.0
-    prev = None
-    surv = []
-    for index, prep in prepare_frames(enumerate(frames), anim):
-        pts = points(anim.frame(index, prepared=prep).result)
-        if prev is not None:
-            f = M.flicker(prev[0], pts, prev[1], prep.rho, prep.flow)
-            num += f["flicker_tone_abs"]
-            den += f["flicker_tone_input"]
-            surv.append(M.pair(prev[0], pts, prep.flow)["survival"])
-        prev = (pts, prep.rho)
-    assert num / den <= 1.3, num / den
-    assert min(surv) >= 0.99, min(surv)
+    flicker, survival, _ = flicker_run(frames, anim)
+    assert flicker <= 1.3, flicker
+    assert survival >= 0.99, survival
 
 
 def test_dim_footage_cut_restarts_the_shot():
