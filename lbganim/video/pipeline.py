@@ -118,6 +118,44 @@ def finished_frames(points_dir: Path, first: int = 0) -> int:
     return k
 
 
+class _Behind:
+    """Run jobs (callables) in order on a worker thread, up to ``depth`` behind the caller.
+
+    The first job that raises stops the others; its exception is re-raised by the next
+    ``submit`` or by ``close``, which waits for the jobs queued before it.
+    """
+
+    def __init__(self, depth: int = 2):
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="lbganim-points", daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while True:
+            job = self._queue.get()
+            if job is None:
+                return
+            if self._error is None:
+                try:
+                    job()
+                except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
+                    self._error = exc
+
+    def submit(self, job) -> None:
+        if self._error is not None:
+            raise self._error
+        self._queue.put(job)
+
+    def close(self, *, quiet: bool = False) -> None:
+        """Wait for the queued jobs; re-raise the first error unless ``quiet``."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        if self._error is not None and not quiet:
+            raise self._error
+
+
 class _Ahead:
     """Iterate ``items`` on a worker thread, up to ``depth`` items ahead of the caller.
 
@@ -272,6 +310,8 @@ class _FrameLoop:
         self.before_write, self.on_frame, self.cancel = before_write, on_frame, cancel
         self.writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
         self.stats = RenderStats()
+        #: the points files, written on a thread of their own (None: no points folder)
+        self.points_writer = _Behind() if pdir is not None else None
 
     def run(self, *, progress, total, label, prefetch) -> RenderStats:
         stats = self.stats
@@ -311,11 +351,15 @@ class _FrameLoop:
                     bar.set_postfix_str(f"dots {len(dots['xy'])}" + ("  cut" if cut else ""))
                 if self.on_frame is not None:
                     self.on_frame(n)
+            if self.points_writer is not None:
+                self.points_writer.close()  # every points file written (or its error raised)
             t0 = time.perf_counter()
             self.writer.close()
             stats.add({"render+encode": time.perf_counter() - t0})
         except BaseException:
             self.writer.abort()
+            if self.points_writer is not None:
+                self.points_writer.close(quiet=True)  # the files under way finish (atomically)
             if n_started is not None:
                 self.remove_temporaries(n_started)
             raise
@@ -352,8 +396,12 @@ class _FrameLoop:
         if self.before_write is not None:
             self.before_write(n)
         if pdir is not None:
-            save_points(pdir / POINTS_NAME.format(n), dots["xy"], dots["diameter"], dots["id"],
-                        w, h, frame=n, **animator.state())
+            # deflating a points file cost a third of a 1280x720 frame's time on this
+            # thread; on its own it overlaps the next frame (its arrays are not changed
+            # after the frame: copies of the dots, the state's arrays are new each frame)
+            self.points_writer.submit(functools.partial(
+                save_points, pdir / POINTS_NAME.format(n), np.array(dots["xy"]), np.array(dots["diameter"]),
+                np.array(dots["id"]), w, h, frame=n, **animator.state()))
         return dots, fr.cut
 
     def remove_temporaries(self, n):
