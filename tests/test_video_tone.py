@@ -410,9 +410,9 @@ def test_camera_moves_when_most_of_the_picture_moves():
 
     f = np.zeros((10, 10, 2), np.float32)
     assert not camera_moves(f, 0.25)
-    f[:, :6, 0] = 0.3  # 60 % of the cells move by 0.3 px
+    f[:, :8, 0] = 0.3  # 80 % of the cells move by 0.3 px
     assert camera_moves(f, 0.25) and not camera_moves(f, 0.5)
-    f[:, :4] = 0.0  # 20 %: a mover on a still picture
+    f[:, :3] = 0.0  # 50 %: half the picture moves, the other half is still
     assert not camera_moves(f, 0.25)
 
 

@@ -506,15 +506,19 @@ class Animator:
         return adjust
 
 
-def camera_moves(coarse_flow, flow_threshold: float) -> bool:
-    """Whether the flow moves most of the picture (more than
-    :data:`lbganim.video.motion.MOVING_PICTURE` of the grid's cells by ``flow_threshold``
-    px or more): a moving camera or a zoom, not a static camera with movers."""
-    from .motion import MOVING_PICTURE
+#: share of the active grid's cells the flow moves above which the camera is taken to move
+#: (camera_iterations): 0.86-0.9 on the benchmark's pan and zoom, 0.01 on its static camera;
+#: a picture half of which moves keeps the frame iterations
+CAMERA_MOVES = 0.75
 
+
+def camera_moves(coarse_flow, flow_threshold: float) -> bool:
+    """Whether the flow moves most of the picture (more than :data:`CAMERA_MOVES` of the
+    grid's cells by ``flow_threshold`` px or more): a moving camera or a zoom, not a
+    static camera with movers."""
     f = np.asarray(coarse_flow, np.float32)
     moved = f[..., 0] * f[..., 0] + f[..., 1] * f[..., 1] >= np.float32(flow_threshold * flow_threshold)
-    return bool(moved.mean() > MOVING_PICTURE)
+    return bool(moved.mean() > CAMERA_MOVES)
 
 
 def _grid_key(grid) -> tuple:
