@@ -197,11 +197,12 @@ def report(run: dict, label: str, target: float | None = None) -> dict:
         "advect": [log[i].get("advect", 0.0) for i in steady],
         "stipple": [log[i].get("stipple", 0.0) for i in steady],
     }
-    # what the loop spent beyond waiting for the source and the animator: rendering +
-    # handing to the encoder (density and flow run ahead on the prefetch thread)
-    per_stage["render+encode"] = [
-        loop[i] - src[i][1] - sum(v for k, v in log[i].items() if k in ("advect", "stipple"))
-        for i in steady if i < len(loop)]
+    # the frame loop's own time drawing frames and handing them to the encoder (a video
+    # alone is drawn on its encoder thread, beside the next frame), a frame on average
+    # over the render (the loop keeps its total; decoding, density and flow run ahead
+    # on the prefetch thread)
+    stats = run["stats"]
+    per_stage["render+encode"] = [stats.timings.get("render+encode", 0.0) / max(n, 1)] * len(steady)
     frame_times = [loop[i] for i in steady if i < len(loop)]
     dots = [log[i]["dots"] for i in range(n)]
     # share of the cells recomputed per frame, where the animator reports it (an active
@@ -210,8 +211,8 @@ def report(run: dict, label: str, target: float | None = None) -> dict:
     cuts = sum(1 for i in steady if log[i]["cut"])
     ap = run["ap"]
     print(f"\n{label}: {w}x{h}, {n} frames, {int(statistics.median(dots))} dots per frame (median), "
-          f"{ap.frame_iterations} LBG iterations + {ap.frame_relax} relaxation per frame, {ap.flow} flow, "
-          f"H.264 out")
+          f"{ap.frame_iterations} LBG iterations ({ap.camera_iterations} over-relaxed by {ap.camera_overrelax:g} "
+          f"where the camera moves) + {ap.frame_relax} relaxation per frame, {ap.flow} flow, H.264 out")
     print(f"  frame 0 (converged from one point, not in the rates): "
           f"{1000 * (log[0].get('stipple', 0.0) + log[0].get('density', 0.0)):.0f} ms, {dots[0]} dots")
     if cuts:
@@ -236,7 +237,6 @@ def report(run: dict, label: str, target: float | None = None) -> dict:
     fps_median = 1000.0 / m if m > 0 else math.nan
     total = run["wall"]
     fps_all = n / total if total > 0 else math.nan
-    stats = run["stats"]
     enc_tail = stats.timings.get("render+encode", 0.0)
     print(f"  end to end: {fps_median:.1f} frames/s (1 / median frame time), "
           f"{fps_all:.1f} frames/s over the whole render incl. frame 0 and closing the video "
