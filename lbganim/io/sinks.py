@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import numbers
 import os
-import queue
-import threading
 from pathlib import Path
 
 import cv2
@@ -32,6 +30,7 @@ from lbganim.io.patterns import FramePattern, any_field
 from lbganim.io.ffmpeg import check_fps
 from lbganim.io.framesink import FrameSink
 from lbganim.io.video_sinks import VIDEO_SINK_EXTENSIONS, GifSink, VideoSink
+from lbganim.io.worker import Behind
 
 __all__ = [
     "BackgroundSink",
@@ -133,9 +132,6 @@ class PngSequenceSink(FrameSink):
 # background encoding
 # --------------------------------------------------------------------------------------------------
 
-_STOP = object()
-
-
 class BackgroundSink(FrameSink):
     """Run another sink's ``write`` on a worker thread, so encoding overlaps the next frame's work.
 
@@ -164,34 +160,15 @@ class BackgroundSink(FrameSink):
         super().__init__(getattr(sink, "path", ""), getattr(sink, "size", None))
         self.sink = sink
         self.copy = bool(copy)
-        self._queue: queue.Queue = queue.Queue(maxsize=int(maxsize))
-        self._error: BaseException | None = None
-        self._dropping = False
-        self._thread = threading.Thread(target=self._run, name=f"BackgroundSink({self.path})", daemon=True)
-        self._thread.start()
-
-    def _run(self):
-        while True:
-            item = self._queue.get()
-            if item is _STOP:
-                return
-            if self._error is not None or self._dropping:
-                continue
-            try:
-                self.sink.write(item() if callable(item) else item)
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
-                self._error = exc
-
-    def _raise_pending(self):
-        if self._error is not None:
-            raise self._error
+        self._jobs = Behind(maxsize, f"BackgroundSink({self.path})")
+        self._thread = self._jobs.thread
 
     def write(self, frame: np.ndarray) -> None:
         """Queue one frame (copied unless ``copy=False``); re-raises an earlier worker exception."""
         if self.closed:
             raise LbganimError(f"{self.path}: write to a closed sink")
-        self._raise_pending()
-        self._queue.put(np.array(frame, copy=True) if self.copy else frame)
+        frame = np.array(frame, copy=True) if self.copy else frame
+        self._jobs.submit(lambda: self.sink.write(frame))
         self.frames_written += 1
 
     def write_later(self, make_frame) -> None:
@@ -199,34 +176,25 @@ class BackgroundSink(FrameSink):
         not change afterwards); re-raises an earlier worker exception."""
         if self.closed:
             raise LbganimError(f"{self.path}: write to a closed sink")
-        self._raise_pending()
-        self._queue.put(make_frame)
+        self._jobs.submit(lambda: self.sink.write(make_frame()))
         self.frames_written += 1
-
-    def _join(self):
-        self._queue.put(_STOP)
-        self._thread.join()
 
     def close(self) -> None:
         """Drain the queue, join the worker and close the wrapped sink (re-raising a worker error)."""
         if self.closed:
             return
         self.closed = True
-        self._join()
-        if self._error is not None:
+        self._jobs.close(quiet=True)
+        if self._jobs.error is not None:
             _abort(self.sink)
-            raise self._error
+            raise self._jobs.error
         self.sink.close()
         self.size = getattr(self.sink, "size", self.size)
 
     def abort(self) -> None:
         """Drop queued frames, join the worker and abort the wrapped sink."""
-        if self.closed and not self._thread.is_alive():
-            _abort(self.sink)
-            return
         self.closed = True
-        self._dropping = True
-        self._join()
+        self._jobs.close(drop=True, quiet=True)
         _abort(self.sink)
 
 

@@ -37,6 +37,7 @@ from ..errors import LbganimError
 from ..io.atomic import write_text
 from ..io.patterns import sidecar
 from ..io.points import load_points, save_points
+from ..io.worker import Behind
 from ..render import raster, svg
 
 VIDEO_EXT = (".mp4", ".m4v", ".mov", ".mkv", ".gif")
@@ -116,44 +117,6 @@ def finished_frames(points_dir: Path, first: int = 0) -> int:
     while (points_dir / POINTS_NAME.format(first + k)).exists():
         k += 1
     return k
-
-
-class _Behind:
-    """Run jobs (callables) in order on a worker thread, up to ``depth`` behind the caller.
-
-    The first job that raises stops the others; its exception is re-raised by the next
-    ``submit`` or by ``close``, which waits for the jobs queued before it.
-    """
-
-    def __init__(self, depth: int = 2):
-        self._queue: queue.Queue = queue.Queue(maxsize=depth)
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="lbganim-points", daemon=True)
-        self._thread.start()
-
-    def _run(self):
-        while True:
-            job = self._queue.get()
-            if job is None:
-                return
-            if self._error is None:
-                try:
-                    job()
-                except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
-                    self._error = exc
-
-    def submit(self, job) -> None:
-        if self._error is not None:
-            raise self._error
-        self._queue.put(job)
-
-    def close(self, *, quiet: bool = False) -> None:
-        """Wait for the queued jobs; re-raise the first error unless ``quiet``."""
-        if self._thread.is_alive():
-            self._queue.put(None)
-            self._thread.join()
-        if self._error is not None and not quiet:
-            raise self._error
 
 
 class _Ahead:
@@ -311,7 +274,7 @@ class _FrameLoop:
         self.writer = FrameWriter(outputs, animator, fps=fps, size=size, render=rp, done=done)
         self.stats = RenderStats()
         #: the points files, written on a thread of their own (None: no points folder)
-        self.points_writer = _Behind() if pdir is not None else None
+        self.points_writer = Behind(2, "lbganim-points") if pdir is not None else None
 
     def run(self, *, progress, total, label, prefetch) -> RenderStats:
         stats = self.stats
