@@ -35,8 +35,7 @@ def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, heigh
             t = np.sqrt(params.variance_lambda / var)
         t = np.clip(np.nan_to_num(t, nan=1.0, posinf=1.0), 0.0, 1.0)
     elif model == "radial":
-        fx, fy = params.focus if params.focus is not None else (width / 2, height / 2)
-        radius = params.radius if params.radius is not None else 0.5 * math.hypot(width, height)
+        fx, fy, radius = focus_radius(params, width, height)
         d = np.hypot(stats[:, V.CX] - fx, stats[:, V.CY] - fy)
         t = np.clip(d / radius, 0.0, 1.0)
     elif model == "map":
@@ -44,6 +43,14 @@ def cell_diameters(stats: np.ndarray, params: StippleParams, width: float, heigh
     else:  # guarded by StippleParams
         raise LbganimError(f"unknown size model {model!r}")
     return lo + t * (hi - lo)
+
+
+def focus_radius(params: StippleParams, width: float, height: float) -> tuple:
+    """(fx, fy, radius) of the radial size model: the focus (default the centre) and the
+    distance at which dots reach size_max (default half the diagonal)."""
+    fx, fy = params.focus if params.focus is not None else (width / 2, height / 2)
+    radius = params.radius if params.radius is not None else 0.5 * math.hypot(width, height)
+    return fx, fy, radius
 
 
 def ink(diameter: np.ndarray) -> np.ndarray:

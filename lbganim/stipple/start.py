@@ -16,7 +16,7 @@ import numpy as np
 
 from ..kernels import dither as D
 from ..params import StippleParams
-from .sizes import ink
+from .sizes import focus_radius, ink
 
 #: noise on the diffusion threshold (half-width): breaks the regular patterns error
 #: diffusion draws in flat areas
@@ -56,8 +56,7 @@ def expected_dots(rho: np.ndarray, params: StippleParams, *, size_scale: float =
         d = lo + np.sqrt(np.clip(r, 0.0, 1.0)) * (hi - lo)
     elif p.size_model == "radial":
         h, w = r.shape
-        fx, fy = p.focus if p.focus is not None else (w / 2, h / 2)
-        radius = p.radius if p.radius is not None else 0.5 * math.hypot(w, h)
+        fx, fy, radius = focus_radius(p, w, h)
         yy, xx = np.ogrid[:h, :w]
         d = lo + np.clip(np.hypot(xx + 0.5 - fx, yy + 0.5 - fy) / radius, 0.0, 1.0) * (hi - lo)
     elif p.size_model == "map" and size_map is not None and np.shape(size_map) == r.shape:
