@@ -275,3 +275,15 @@ def dither_reference(q, seed, jitter, hash01):
                 elif 0 <= x + dx < w:
                     err[y, x + 1 + dx] += v * wgt
     return np.array(out, np.float64).reshape(-1, 2)
+
+
+def overrelax(out_xy, xy, decision, counts, omega, width, height):
+    """A copy of ``out_xy`` whose KEEP cells' points are moved ``omega`` times the way from
+    ``xy``, kept within a margin of the sides (numpy's masks and clip)."""
+    out = out_xy.copy()
+    kept = decision == 1
+    o = (np.cumsum(counts) - counts)[kept]
+    x0 = xy[kept]
+    margin = 1e-6 * max(width, height)
+    out[o] = np.clip(x0 + omega * (out[o] - x0), margin, (width - margin, height - margin))
+    return out

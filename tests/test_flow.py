@@ -155,6 +155,24 @@ def test_advect_empty_and_validation():
         advect([[1.0, 1.0]], bad)
 
 
+def test_sampling_a_trusted_flow_checks_the_vectors_it_reads():
+    rng = np.random.default_rng(6)
+    flow = rng.normal(0, 2, (20, 30, 2)).astype(np.float32)
+    xy = np.array([[3.2, 4.7], [25.0, 15.5]])
+    assert np.array_equal(sample_flow(xy, flow, check_flow=False), sample_flow(xy, flow))
+    far = flow.copy()
+    far[18, 2, 1] = np.nan  # no point reads it
+    assert np.array_equal(sample_flow(xy, far, check_flow=False), sample_flow(xy, flow))
+    with pytest.raises(LbganimError, match="NaN"):
+        sample_flow(xy, far)  # the whole field is checked by default
+    near = flow.copy()
+    near[4, 3, 0] = np.inf  # a corner of the first point
+    with pytest.raises(LbganimError, match="NaN or infinite"):
+        sample_flow(xy, near, check_flow=False)
+    with pytest.raises(LbganimError, match="shape"):
+        sample_flow(xy, flow[..., 0], check_flow=False)
+
+
 def test_inside_half_open():
     xy = np.array([[0.0, 0.0], [9.999, 4.999], [10.0, 1.0], [1.0, 5.0], [-1e-12, 2.0], [np.nan, 1.0]])
     assert inside(xy, 10, 5).tolist() == [True, True, False, False, False, False]

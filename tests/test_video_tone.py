@@ -25,6 +25,8 @@ from lbganim.params import StippleParams
 from lbganim.stipple import Stippler
 from lbganim.video.tone import regional_ratio
 
+import naive
+
 from helpers import (DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip, points, ratio_to_still, rho_of, run,
                      smooth, smooth_noise, u8)
 
@@ -422,12 +424,27 @@ def test_overrelax_moves_kept_points_past_their_centroids_only():
 
     xy = np.array([[10.0, 10.0], [20.0, 20.0], [30.0, 30.0], [0.5, 5.0]])
     decision = np.array([KEEP, SPLIT, REMOVE, KEEP], np.int8)
-    counts = decision.astype(np.int64)
     out = np.array([[11.0, 9.0], [19.0, 20.0], [21.0, 20.0], [0.1, 5.0]])  # KEEP, 2 children, KEEP
-    overrelax(out, xy, decision, counts, 1.5, 40.0, 40.0)
+    overrelax(out, xy, decision, 1.5, 40.0, 40.0)
     assert np.allclose(out[0], [11.5, 8.5])  # 1.5 times the way to the centroid
     assert np.array_equal(out[1:3], [[19.0, 20.0], [21.0, 20.0]])  # a split's children stay
     assert 0.0 < out[3, 0] < 1e-3 and out[3, 1] == 5.0  # kept inside the picture
+
+
+def test_overrelax_equals_the_numpy_formula_bit_for_bit():
+    from lbganim.kernels.lbg import KEEP
+    from lbganim.stipple.cells import overrelax
+
+    rng = np.random.default_rng(3)
+    n = 500
+    decision = rng.integers(0, 3, n).astype(np.int8)
+    counts = decision.astype(np.int64)
+    xy = rng.uniform(0.0, 64.0, (n, 2))
+    out = rng.uniform(-1.0, 65.0, (int(counts.sum()), 2))  # some beyond the sides: clipped
+    want = naive.overrelax(out, xy, decision, counts, 1.37, 64.0, 48.0)
+    assert (decision == KEEP).sum() > 100 and not np.array_equal(want, out)
+    overrelax(out, xy, decision, 1.37, 64.0, 48.0)
+    assert np.array_equal(out, want)
 
 
 def test_a_moving_camera_frame_takes_fewer_over_relaxed_iterations_for_the_same_tone():

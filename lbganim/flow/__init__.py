@@ -105,16 +105,21 @@ def _check_xy(xy):
 
 def _check_flow(flow):
     """A dense flow as a C-contiguous float32 (H, W, 2) array of finite values."""
+    _check_shape(flow)
+    arr = np.ascontiguousarray(flow, dtype=np.float32)
+    if not np.isfinite(arr).all():
+        raise LbganimError("flow contains NaN or infinite vectors")
+    return arr
+
+
+def _check_shape(flow):
+    """A dense flow's type and shape: a floating (H, W, 2) numpy array."""
     if not isinstance(flow, np.ndarray):
         raise LbganimError(f"flow must be a numpy array, got {type(flow).__name__}")
     if flow.ndim != 3 or flow.shape[2] != 2 or flow.shape[0] < 1 or flow.shape[1] < 1:
         raise LbganimError(f"flow must have shape (H, W, 2), got {flow.shape}")
     if not np.issubdtype(flow.dtype, np.floating):
         raise LbganimError(f"flow must be floating point (float32), got {flow.dtype}")
-    arr = np.ascontiguousarray(flow, dtype=np.float32)
-    if not np.isfinite(arr).all():
-        raise LbganimError("flow contains NaN or infinite vectors")
-    return arr
 
 
 def _check_size(width, height, who):
@@ -128,7 +133,7 @@ def _check_size(width, height, who):
 # point operations
 # --------------------------------------------------------------------------
 
-def sample_flow(xy, flow):
+def sample_flow(xy, flow, *, check_flow=True):
     """Sample a dense flow bilinearly at point positions.
 
     Parameters
@@ -145,8 +150,18 @@ def sample_flow(xy, flow):
         The (dx, dy) at each point. Outside the ring of pixel centres the
         nearest edge value is used (edge replication), so points in the outer
         half pixel or beyond the image get a finite, bounded vector.
+
+    ``check_flow`` False: the flow is not scanned for non-finite vectors, the sampled
+    vectors are (a whole 1280x720 field costs 1-2 ms, for a frame's dots that read a
+    few percent of it; a non-finite vector at a point still raises).
     """
-    return _sample(_check_xy(xy), _check_flow(flow))
+    if check_flow:
+        return _sample(_check_xy(xy), _check_flow(flow))
+    _check_shape(flow)
+    out = _sample(_check_xy(xy), np.ascontiguousarray(flow, dtype=np.float32))
+    if not np.isfinite(out).all():
+        raise LbganimError("flow contains NaN or infinite vectors")
+    return out
 
 
 def _sample(pts, fl):

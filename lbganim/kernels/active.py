@@ -12,59 +12,61 @@ from .lbg import KEEP, REMOVE, SPLIT, _hash01
 
 
 @jit_exact
-def _corner(x, y, sx, sy, gw, gh, k):
-    """Corner ``k`` (0..3: (0, 0), (0, 1), (1, 0), (1, 1) in (row, column)) of the bilinear
-    weights of (x, y) on a grid whose cell (i, j) is centred at ((j + 0.5) sx, (i + 0.5) sy):
-    (flat index, weight), in the operations of numpy's bilinear splat (``tests/naive.py``)."""
+def _weights(x, y, sx, sy, gw, gh, idx, w):
+    """The four bilinear corners of (x, y) on a grid whose cell (i, j) is centred at
+    ((j + 0.5) sx, (i + 0.5) sy), written into ``idx`` (flat indices) and ``w`` (weights) in
+    the order (0, 0), (0, 1), (1, 0), (1, 1) of (row, column), in the operations of
+    numpy's bilinear splat (``tests/naive.py``)."""
     u = x / sx - 0.5
     v = y / sy - 0.5
     j0 = np.floor(u)
     i0 = np.floor(v)
     fu = u - j0
     fv = v - i0
-    di = k // 2
-    dj = k % 2
-    if k == 0:
-        w = (1 - fu) * (1 - fv)
-    elif k == 1:
-        w = fu * (1 - fv)
-    elif k == 2:
-        w = (1 - fu) * fv
-    else:
-        w = fu * fv
-    i = min(max(int(i0) + di, 0), gh - 1)
-    j = min(max(int(j0) + dj, 0), gw - 1)
-    return i * gw + j, w
+    w[0] = (1 - fu) * (1 - fv)
+    w[1] = fu * (1 - fv)
+    w[2] = (1 - fu) * fv
+    w[3] = fu * fv
+    for k in range(4):
+        i = min(max(int(i0) + k // 2, 0), gh - 1)
+        j = min(max(int(j0) + k % 2, 0), gw - 1)
+        idx[k] = i * gw + j
 
 
 @jit_exact
-def splat_bilinear(xy, values, sx, sy, gw, gh, out):
-    """``out`` (gh * gw,) float64, written: the points' ``values`` spread on the grid by
-    their bilinear weights, added point by point, corner by corner (the order of
-    ``numpy.add.at`` over the points' four corners in turn, ``tests/naive.py``)."""
-    for q in range(out.shape[0]):
-        out[q] = 0.0
+def splat_bilinear(xy, a, b, sx, sy, gw, gh, out_a, out_b):
+    """``out_a``, ``out_b`` (gh * gw,) float64, written: the points' values ``a`` and ``b``
+    spread on the grid by their bilinear weights, added point by point, corner by corner
+    (the order of ``numpy.add.at`` over the points' four corners in turn,
+    ``tests/naive.py``). Both in one pass: the corners are found once a point."""
+    for q in range(out_a.shape[0]):
+        out_a[q] = 0.0
+        out_b[q] = 0.0
+    idx = np.empty(4, np.int64)
+    w = np.empty(4)
     for p in range(xy.shape[0]):
-        v = values[p]
+        _weights(xy[p, 0], xy[p, 1], sx, sy, gw, gh, idx, w)
         for k in range(4):
-            idx, w = _corner(xy[p, 0], xy[p, 1], sx, sy, gw, gh, k)
-            out[idx] += w * v
+            out_a[idx[k]] += w[k] * a[p]
+            out_b[idx[k]] += w[k] * b[p]
 
 
 @jit_exact
-def gather_bilinear(grid, xy, which, sx, sy, gw, gh, out):
-    """``out[m]`` (float64), written: ``grid`` (gh * gw,) read bilinearly at point
-    ``which[m]`` of ``xy``, the corners summed in order."""
+def gather_bilinear(grid_a, grid_b, xy, which, sx, sy, gw, gh, out_a, out_b):
+    """``out_a[m]``, ``out_b[m]`` (float64), written: ``grid_a`` and ``grid_b`` (gh * gw,)
+    read bilinearly at point ``which[m]`` of ``xy``, the corners summed in order."""
+    idx = np.empty(4, np.int64)
+    w = np.empty(4)
     for m in range(which.shape[0]):
         p = which[m]
-        acc = 0.0
-        for k in range(4):
-            idx, w = _corner(xy[p, 0], xy[p, 1], sx, sy, gw, gh, k)
-            if k == 0:
-                acc = grid[idx] * w
-            else:
-                acc += grid[idx] * w
-        out[m] = acc
+        _weights(xy[p, 0], xy[p, 1], sx, sy, gw, gh, idx, w)
+        acc_a = grid_a[idx[0]] * w[0]
+        acc_b = grid_b[idx[0]] * w[0]
+        for k in range(1, 4):
+            acc_a += grid_a[idx[k]] * w[k]
+            acc_b += grid_b[idx[k]] * w[k]
+        out_a[m] = acc_a
+        out_b[m] = acc_b
 
 
 @jit

@@ -7,7 +7,7 @@ frame's parallel kernels are the cells' statistics.
 """
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_exact
 
 #: an id range up to this many times the number of ids is checked with a bitmap
 _DENSE = 16
@@ -75,6 +75,19 @@ def slots(ids0, ids1):
             where[m] = order[p]
             kept[order[p]] = True
     return where, kept
+
+
+@jit_exact
+def snap(xy1, ids1, xy0, ids0, threshold):
+    """Move each dot of ``xy1`` (float64 (N1, 2), in place) whose id is in ``ids0`` back to
+    its place in ``xy0`` where it moved by less than ``threshold`` from there (see
+    ``lbganim.video.animate._snap``)."""
+    where, _ = slots(ids0, ids1)
+    for m in range(ids1.shape[0]):
+        s = where[m]
+        if s >= 0 and np.hypot(xy1[m, 0] - xy0[s, 0], xy1[m, 1] - xy0[s, 1]) < threshold:
+            xy1[m, 0] = xy0[s, 0]
+            xy1[m, 1] = xy0[s, 1]
 
 
 @jit

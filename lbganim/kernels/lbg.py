@@ -10,7 +10,7 @@ come serial and parallel (``*_parallel``) and the caller picks by size.
 import numba
 import numpy as np
 
-from ._jit import jit, pjit
+from ._jit import jit, jit_exact, pjit
 from .voronoi import AREA, CX, CY, IXX, IXY, IYY, MASS, RIN
 
 REMOVE, KEEP, SPLIT = 0, 1, 2
@@ -109,6 +109,25 @@ def thin(decision, stats, ids, seed, counter, fraction):
             continue
         if _hash01(seed ^ 0x5DEECE66D, ids[i], counter) >= fraction:
             decision[i] = KEEP
+
+
+@jit_exact
+def overrelax(out_xy, xy, decision, omega, margin, width, height):
+    """Move each KEEP cell's output point (at its centroid, in ``out_xy``: the update's
+    layout, cells' outputs in order, REMOVE 0 / KEEP 1 / SPLIT 2 points each) to
+    ``omega`` times the way from its point ``xy[i]``, kept within ``margin`` of the
+    domain's sides, in place. IEEE arithmetic: the operations of
+    ``numpy.clip(x0 + omega * (c - x0), margin, side - margin)``."""
+    o = 0
+    for i in range(decision.shape[0]):
+        d = decision[i]
+        if d == KEEP:
+            for a in range(2):
+                x0 = xy[i, a]
+                v = x0 + omega * (out_xy[o, a] - x0)
+                hi = (width if a == 0 else height) - margin
+                out_xy[o, a] = min(max(v, margin), hi)
+        o += d
 
 
 decide = jit(_decide)

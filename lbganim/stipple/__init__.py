@@ -365,7 +365,7 @@ class Stippler:
                 self.params.seed, self.step_counter, split=split, remove=remove,
                 balance_to=balance_to, fraction=fraction, adjust=adjust, balance_rest=rest_of_pool)
             if self.overrelax != 1.0:
-                overrelax(out_xy, self.xy[idx], decision, counts, self.overrelax, self.width, self.height)
+                overrelax(out_xy, self.xy[idx], decision, self.overrelax, self.width, self.height)
             err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
             splits = int((decision == K.SPLIT).sum())
             removals = int((decision == K.REMOVE).sum())

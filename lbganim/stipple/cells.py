@@ -92,15 +92,14 @@ class NeighbourCache:
     lists: np.ndarray
 
 
-def overrelax(out_xy, xy, decision, counts, omega, width, height):
+def overrelax(out_xy, xy, decision, omega, width, height):
     """Move the kept points of ``out_xy`` (an update's output: KEEP cells at their
     centroids) to ``omega`` times the way from ``xy`` (where they were), in place, kept
-    inside the domain as the update keeps its points."""
-    kept = decision == K.KEEP
-    o = (np.cumsum(counts) - counts)[kept]
-    x0 = xy[kept]
+    inside the domain as the update keeps its points (one pass: the NumPy version's
+    masks and fancy indexing cost 2 ms a call on 20k cells)."""
     margin = 1e-6 * max(width, height)
-    out_xy[o] = np.clip(x0 + omega * (out_xy[o] - x0), margin, (width - margin, height - margin))
+    K.overrelax(out_xy, np.ascontiguousarray(xy, np.float64), decision, float(omega), float(margin),
+                float(width), float(height))
 
 
 def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:

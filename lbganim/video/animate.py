@@ -326,7 +326,7 @@ class Animator:
             if needs_frames:
                 flow = motion.flow
         if needs_frames:
-            disp = sample_flow(prev.xy, flow) if len(prev.xy) else np.zeros((0, 2))
+            disp = sample_flow(prev.xy, flow, check_flow=False) if len(prev.xy) else np.zeros((0, 2))
         else:
             disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0
@@ -531,16 +531,10 @@ def _snap(xy1, ids1, xy0, ids0, threshold):
     started the frame (``xy0``, the same ids) return there: a Lloyd step of a settled
     area moves its dots by a few hundredths of a spacing, back and forth from frame to
     frame, which is flicker and no better a picture."""
-    from ..kernels.frame import slots
+    from ..kernels.frame import snap
 
-    where, _ = slots(np.ascontiguousarray(ids0, np.int64), np.ascontiguousarray(ids1, np.int64))
-    idx = np.flatnonzero(where >= 0)
-    if not len(idx):
-        return
-    src = where[idx]
-    d = xy1[idx] - xy0[src]
-    small = np.hypot(d[:, 0], d[:, 1]) < threshold
-    xy1[idx[small]] = xy0[src[small]]
+    snap(xy1, np.ascontiguousarray(ids1, np.int64), np.ascontiguousarray(xy0, np.float64),
+         np.ascontiguousarray(ids0, np.int64), float(threshold))
 
 
 def _tone_off(res: Result, ap: AnimateParams) -> np.ndarray:

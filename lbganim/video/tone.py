@@ -40,15 +40,12 @@ def regional_ratio(xy, mass, ink, width: int, height: int, sigma: float, which=N
     gh = max(1, int(math.ceil(height / block)))
     sx, sy = width / gw, height / gh
     xy = np.ascontiguousarray(xy, np.float64)
-    grids = []
-    for values in (mass, ink):
-        g = np.empty(gw * gh)
-        splat_bilinear(xy, np.ascontiguousarray(values, np.float64), sx, sy, gw, gh, g)
-        # blurred in float32 (twice as fast; the ratio needs six digits, not sixteen)
-        g = cv2.GaussianBlur(g.reshape(gh, gw).astype(np.float32), (0, 0), sigma / block,
-                             borderType=cv2.BORDER_REFLECT).ravel().astype(np.float64)
-        out = np.empty(len(which))
-        gather_bilinear(g, xy, which, sx, sy, gw, gh, out)
-        grids.append(out)
-    m, k = grids
+    g = np.empty((2, gw * gh))
+    splat_bilinear(xy, np.ascontiguousarray(mass, np.float64), np.ascontiguousarray(ink, np.float64),
+                   sx, sy, gw, gh, g[0], g[1])
+    # blurred in float32 (twice as fast; the ratio needs six digits, not sixteen)
+    blurred = [cv2.GaussianBlur(v.reshape(gh, gw).astype(np.float32), (0, 0), sigma / block,
+                                borderType=cv2.BORDER_REFLECT).ravel().astype(np.float64) for v in g]
+    m, k = np.empty(len(which)), np.empty(len(which))
+    gather_bilinear(blurred[0], blurred[1], xy, which, sx, sy, gw, gh, m, k)
     return m / np.maximum(k, 1e-12)
