@@ -4,7 +4,7 @@ import pytest
 
 from naive import bilinear_sample
 from lbganim.errors import LbganimError
-from lbganim.flow import FLOW_METHODS, FlowProvider, advect, inside, make_flow, sample_flow
+from lbganim.flow import FLOW_METHODS, FlowProvider, advect, field_on_frames, inside, make_flow, sample_flow
 from lbganim.flow.analytic import AnalyticFlow, TranslateFlow, ZoomFlow
 from lbganim.flow.opencv import DISFlow, upsample_flow
 
@@ -374,3 +374,23 @@ def test_frame_validation(shifted):
     assert p(f0[:, ::2], f1[:, ::2]).shape == (H, W // 2, 2)
 
 
+
+
+def test_a_field_on_a_coarser_grid_samples_as_the_flow_resized_to_the_frames():
+    rng = np.random.default_rng(8)
+    a = (rng.random((72, 128)) * 255).astype(np.uint8)
+    b = np.roll(a, 2, axis=1)
+    dis = make_flow("dis-fast", scale=0.5)
+    full, field = dis(a, b), dis.field(a, b)
+    assert field.shape == (36, 64, 2) and full.shape == (72, 128, 2)
+    assert np.allclose(field_on_frames(field, 128, 72), full, atol=1e-4)  # vectors in frame pixels
+    xy = np.stack([rng.uniform(0, 128, 500), rng.uniform(0, 72, 500)], axis=1)
+    # sampled on its own grid at the points' places: bilinear of the coarse grid, close to
+    # the bilinear sample of its bilinear upsampling (equal at the coarse pixel centres)
+    coarse = sample_flow(xy, field, size=(128, 72))
+    assert np.abs(coarse - sample_flow(xy, full)).max() < 0.05 * np.abs(full).max()
+    centres = np.array([[(c + 0.5) * 2.0, (r + 0.5) * 2.0] for r, c in [(3, 5), (20, 40), (35, 63)]])
+    assert np.allclose(sample_flow(centres, field, size=(128, 72)),
+                       [field[3, 5], field[20, 40], field[35, 63]], atol=1e-6)
+    same = make_flow("dis-fast", scale=1.0)
+    assert np.array_equal(same.field(a, b), same(a, b))  # computed on the frames: the same flow

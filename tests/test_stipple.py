@@ -576,3 +576,20 @@ def test_flat_image_does_not_flip_all_at_once():
     refine_start = next(i for i, lo in enumerate(h.lower) if lo == st.params.refine_lower)
     assert min(h.points[refine_start:]) > 0.5 * want
     assert len(st.xy) == round(want)
+
+
+@pytest.mark.parametrize("largest", [True, False])
+def test_extreme_cells_are_the_end_of_a_stable_sort_ties_included(largest):
+    from lbganim.stipple.cells import extreme_cells
+
+    rng = np.random.default_rng(11)
+    cells = np.sort(rng.choice(5000, 900, replace=False)).astype(np.int64)
+    values = rng.integers(0, 40, len(cells)).astype(np.float64)  # many ties at every edge
+    order = cells[np.argsort(values, kind="stable")]
+    for k in (0, 1, 7, 23, 450, 899, 900, 1200):
+        want = order[len(order) - min(k, len(order)):] if largest else order[:min(k, len(order))]
+        if k == 0:
+            want = order[:0]
+        got = extreme_cells(cells, values, k, largest=largest)
+        assert len(got) == min(k, len(cells))
+        assert np.array_equal(np.sort(got), np.sort(want)), k

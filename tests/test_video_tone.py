@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import cv2
 import numba
 import numpy as np
 import pytest
@@ -232,6 +233,13 @@ def test_flow_kept_only_where_the_frames_show_motion(rng):
     kept = supported_flow(u8(g0), u8(g1), pan, noise=0.024, grow=0.0)[..., 0] == 0.4
     assert kept.mean() > 0.5
     assert supported_flow(a, b, flow, noise=0.0, grow=2.0) is flow  # 0: the flow as it is
+    # a flow on a grid of half the frames' size (computed on resized frames): the same
+    # test on its own grid, the result on that grid
+    half = cv2.resize(flow, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+    out2 = supported_flow(a, b, half, noise=0.024, grow=2.0)
+    assert out2.shape == half.shape
+    assert (out2[far[::2, ::2]] == 0).all() and np.array_equal(out2[18, 15], half[18, 15])
+    assert (out2[18, 11:21] != 0).all() and (out2[18, 8:10] == 0).all()
 
 
 # --------------------------------------------------------------------------------------------------

@@ -81,7 +81,9 @@ def measure(frames, animator, *, every=5, stills=True, out=sys.stdout, png_dir=N
                 r = M.pair(prev, pts, moved=mv)
                 flow = animator.flow.dense(w, h, index - 1)
             else:
-                flow = prep.flow
+                from ..flow import field_on_frames
+
+                flow = field_on_frames(prep.flow, w, h)
                 r = M.pair(prev, pts, flow)
             f = M.flicker(prev, pts, prev_rho, rho, flow)
             acc["num"] += f["flicker_tone_abs"]

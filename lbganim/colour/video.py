@@ -110,7 +110,7 @@ class ColourAnimator:
             flow = None
             if self.prev_grey is not None and getattr(self.flow, "needs_frames", True):
                 t0 = time.perf_counter()
-                flow = self.flow(self.prev_grey, grey, index - 1)
+                flow = self.flow.field(self.prev_grey, grey, index - 1)
                 t["flow"] = time.perf_counter() - t0
             prepared = Prepared(rho, grey, flow, t)
         self.prev_grey = prepared.grey_u8

@@ -133,7 +133,7 @@ def _check_size(width, height, who):
 # point operations
 # --------------------------------------------------------------------------
 
-def sample_flow(xy, flow, *, check_flow=True):
+def sample_flow(xy, flow, *, check_flow=True, size=None):
     """Sample a dense flow bilinearly at point positions.
 
     Parameters
@@ -151,15 +151,23 @@ def sample_flow(xy, flow, *, check_flow=True):
         nearest edge value is used (edge replication), so points in the outer
         half pixel or beyond the image get a finite, bounded vector.
 
-    ``check_flow`` False: the flow is not scanned for non-finite vectors, the sampled
-    vectors are (a whole 1280x720 field costs 1-2 ms, for a frame's dots that read a
-    few percent of it; a non-finite vector at a point still raises).
+    ``size`` (W, H): the frames' size, for a flow on a coarser grid of the same picture
+    (:meth:`FlowProvider.field`: vectors in the frames' pixels, grid pixel (r, c)
+    centred at ((c + 0.5) W / w, (r + 0.5) H / h)); the points are in the frames'
+    coordinates. ``check_flow`` False: the flow is not scanned for non-finite vectors,
+    the sampled vectors are (a whole 1280x720 field costs 1-2 ms, for a frame's dots
+    that read a few percent of it; a non-finite vector at a point still raises).
     """
+    pts = _check_xy(xy)
     if check_flow:
-        return _sample(_check_xy(xy), _check_flow(flow))
-    _check_shape(flow)
-    out = _sample(_check_xy(xy), np.ascontiguousarray(flow, dtype=np.float32))
-    if not np.isfinite(out).all():
+        fl = _check_flow(flow)
+    else:
+        _check_shape(flow)
+        fl = np.ascontiguousarray(flow, dtype=np.float32)
+    if size is not None and (fl.shape[1], fl.shape[0]) != tuple(size):
+        pts = pts * np.array([fl.shape[1] / size[0], fl.shape[0] / size[1]])
+    out = _sample(pts, fl)
+    if not check_flow and not np.isfinite(out).all():
         raise LbganimError("flow contains NaN or infinite vectors")
     return out
 
@@ -170,6 +178,17 @@ def _sample(pts, fl):
     if len(pts):
         sample_flow_bilinear(pts, fl, out)
     return out
+
+
+def field_on_frames(flow, width, height):
+    """A flow on a coarser grid (:meth:`FlowProvider.field`, vectors in the frames'
+    pixels) resized bilinearly to the frames' (height, width) grid; a flow on that grid
+    already is returned as it is."""
+    if flow.shape[:2] == (height, width):
+        return flow
+    import cv2
+
+    return cv2.resize(np.ascontiguousarray(flow, np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
 
 
 def advect(xy, flow):
@@ -247,6 +266,14 @@ class FlowProvider(abc.ABC):
         -------
         ndarray, float32 (H, W, 2), C-contiguous
         """
+
+    def field(self, prev, next, frame_index=0):
+        """The same flow on the grid it is computed on: float32 (h, w, 2), C-contiguous,
+        vectors in the frames' pixels. The grid may be coarser than the frames (a flow
+        computed on resized frames, not resized back); :func:`sample_flow` with ``size``
+        reads it at the frames' coordinates. By default the frames' own grid
+        (:meth:`__call__`)."""
+        return self(prev, next, frame_index)
 
     def move(self, xy, prev, next, frame_index=0):
         """Advect points from frame t to frame t+1: ``p + F(p)``.

@@ -51,7 +51,9 @@ class OpenCVFlow(FlowProvider):
         """The factor frames ``width`` px wide are resized by."""
         return self.scale if self.scale > 0 else auto_flow_scale(width)
 
-    def __call__(self, prev, next, frame_index=0):
+    def _small(self, prev, next):
+        """(the flow on the grid it is computed on, in that grid's pixels; (w, h) of the
+        frames; (sw, sh) of that grid)."""
         prev, next = _check_frames(prev, next, self.name)
         h, w = prev.shape
         sw, sh = self.check_size(w, h)
@@ -65,9 +67,23 @@ class OpenCVFlow(FlowProvider):
         except cv2.error as exc:
             msg = str(exc).strip().splitlines()
             raise LbganimError(f"{self.name}: OpenCV failed on {sw}x{sh} frames: {msg[-1] if msg else exc}") from None
+        return flow, (w, h), (sw, sh)
+
+    def __call__(self, prev, next, frame_index=0):
+        flow, (w, h), (sw, sh) = self._small(prev, next)
         if (sw, sh) != (w, h):
             flow = upsample_flow(flow, w, h)
         return np.ascontiguousarray(flow, dtype=np.float32)
+
+    def field(self, prev, next, frame_index=0):
+        # not resized back: a 1280x720 flow computed at half size cost 5 ms to upsample, and
+        # its readers (the dots, the motion test, the grid) need no more than it holds
+        flow, (w, h), (sw, sh) = self._small(prev, next)
+        flow = np.ascontiguousarray(flow, dtype=np.float32)  # OpenCV's own new array
+        if (sw, sh) != (w, h):
+            flow[:, :, 0] *= np.float32(w / sw)
+            flow[:, :, 1] *= np.float32(h / sh)
+        return flow
 
     def __repr__(self):
         return f"<{type(self).__name__} {self.name} scale={self.scale:g}>"

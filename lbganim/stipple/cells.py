@@ -57,11 +57,10 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         goal -= rest_count
         k = goal - int(decision.astype(np.int64).sum())
         kept = np.flatnonzero(decision == K.KEEP)
-        order = kept[np.argsort(ratio[kept], kind="stable")]
         if k > 0:
-            decision[order[len(order) - min(k, len(order)):]] = K.SPLIT
+            decision[extreme_cells(kept, ratio[kept], k, largest=True)] = K.SPLIT
         elif k < 0:
-            decision[order[: min(-k, len(order))]] = K.REMOVE
+            decision[extreme_cells(kept, ratio[kept], -k, largest=False)] = K.REMOVE
     if n and not np.any(decision != K.REMOVE):
         # less ink than one dot: the fullest cell keeps its point, so a picture always
         # has at least one
@@ -77,6 +76,25 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         stats, decision, offset, split_rank, ids, int(next_id), float(width), float(height),
         int(seed), int(counter), out_xy, out_ids)
     return out_xy, out_ids, decision, counts
+
+
+def extreme_cells(cells, values, k, *, largest):
+    """The ``k`` of ``cells`` (ascending indices) whose ``values`` are largest (or
+    smallest): the last (or first) ``k`` of a stable sort by value, ties going to the
+    later (or earlier) cells. A partition, not a sort: a balancing iteration takes a
+    few dozen of 20k cells, and the sort cost 2-3 ms a frame."""
+    n = len(cells)
+    if k >= n:
+        return cells
+    if k <= 0:
+        return cells[:0]
+    if largest:
+        edge = np.partition(values, n - k)[n - k]
+        beyond, ties = cells[values > edge], cells[values == edge]
+        return np.concatenate([beyond, ties[len(ties) - (k - len(beyond)):]])
+    edge = np.partition(values, k - 1)[k - 1]
+    beyond, ties = cells[values < edge], cells[values == edge]
+    return np.concatenate([beyond, ties[:k - len(beyond)]])
 
 
 @dataclass

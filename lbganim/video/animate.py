@@ -53,7 +53,7 @@ class Motion:
 
     grid: tuple
     prev_grey: np.ndarray | None
-    flow: np.ndarray | None  # the flow where the frames show motion (lbganim.video.motion)
+    flow: np.ndarray | None  # the flow where the frames show motion (lbganim.video.motion), on its grid
     coarse_flow: np.ndarray  # float32 (gh, gw, 2)
     coarse_grey: np.ndarray  # float32 (gh, gw) in [0, 1]
     coarse_darkness: np.ndarray | None  # float (gh, gw), for the tone wake
@@ -62,7 +62,8 @@ class Motion:
 @dataclass
 class Prepared:
     """What a frame needs before stippling, computable ahead of time (see
-    :func:`prepare_frames`): its darkness, its 8-bit grey and the flow that leads to it,
+    :func:`prepare_frames`): its darkness, its 8-bit grey and the flow that leads to it
+    (on the grid it is computed on, :meth:`lbganim.flow.FlowProvider.field`),
     the cut detector's thumbnail of it, the prefix tables of its darkness the cells
     integrate (:func:`lbganim.stipple.density_tables`) and, where the shot's grid was
     known in time, its :class:`Motion` (a colour animator's: one per ink)."""
@@ -101,7 +102,7 @@ def prepare_frames(frames, animator: "Animator"):
         flow = None
         if prev is not None and needs_frames:
             t0 = time.perf_counter()
-            flow = animator.flow(prev, grey, index - 1)
+            flow = animator.flow.field(prev, grey, index - 1)
             t["flow"] = time.perf_counter() - t0
         motion = None
         if ahead is not None and prev is not None:
@@ -314,7 +315,7 @@ class Animator:
         needs_frames = getattr(self.flow, "needs_frames", True)
         use_active = ap.active_set and self.grid is not None
         if needs_frames and flow is None:
-            flow = self.flow(self.prev_grey_u8, grey_u8, index - 1)
+            flow = self.flow.field(self.prev_grey_u8, grey_u8, index - 1)
             t["flow"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         if use_active:
@@ -326,7 +327,8 @@ class Animator:
             if needs_frames:
                 flow = motion.flow
         if needs_frames:
-            disp = sample_flow(prev.xy, flow, check_flow=False) if len(prev.xy) else np.zeros((0, 2))
+            disp = (sample_flow(prev.xy, flow, check_flow=False, size=(grey_u8.shape[1], grey_u8.shape[0]))
+                    if len(prev.xy) else np.zeros((0, 2)))
         else:
             disp = self.flow.move(prev.xy, None, None, index - 1) - prev.xy
             t["flow"] = 0.0

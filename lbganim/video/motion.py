@@ -61,28 +61,36 @@ def supported(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noi
 
 def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *, noise: float,
                    grow: float) -> np.ndarray:
-    """float32 (H, W, 2): ``flow`` where the frames show motion (see :func:`supported`),
+    """float32 (h, w, 2): ``flow`` where the frames show motion (see :func:`supported`),
     that region grown by ``grow`` pixels where it covers more than ``MOVING_PICTURE`` of
     the picture, else closed by a disc of that radius (its holes and gaps up to about
-    2 ``grow`` across filled, nothing added around it); 0 elsewhere. ``flow`` (H, W, 2) is
-    not modified.
+    2 ``grow`` across filled, nothing added around it); 0 elsewhere. ``flow`` is on the
+    frames' grid or a coarser one (:meth:`lbganim.flow.FlowProvider.field`, vectors in
+    the frames' pixels) and the result is on the same grid; it is not modified.
 
     The test runs at half the resolution (a quarter of the work: at 1280x720 it cost
-    100 ms a frame at full resolution); with ``noise`` 0 the flow is returned as it is.
+    100 ms a frame at full resolution), or on a coarser flow's own grid; with ``noise``
+    0 the flow is returned as it is.
     """
     import cv2
 
     if noise <= 0:
         return flow
     h, w = prev_u8.shape
-    s = 2 if min(h, w) >= 32 else 1
-    if s > 1:
-        size = ((w + 1) // 2, (h + 1) // 2)
+    fh, fw = flow.shape[:2]
+    if (fw, fh) != (w, h):
+        # the flow's own grid: the frames resized to it, the vectors to its pixels
+        size, s = (fw, fh), w / fw
+        f = flow * np.array([fw / w, fh / h], np.float32)
+    else:
+        s = 2 if min(h, w) >= 32 else 1
+        size = ((w + 1) // 2, (h + 1) // 2) if s > 1 else (w, h)
+        f = cv2.resize(flow, size, interpolation=cv2.INTER_AREA) * np.float32(1.0 / s) if s > 1 else flow
+    if size != (w, h):
         a = cv2.resize(prev_u8, size, interpolation=cv2.INTER_AREA)
         b = cv2.resize(next_u8, size, interpolation=cv2.INTER_AREA)
-        f = cv2.resize(flow, size, interpolation=cv2.INTER_AREA) * np.float32(1.0 / s)
     else:
-        a, b, f = prev_u8, next_u8, flow
+        a, b = prev_u8, next_u8
     m = supported(a, b, f, noise=noise, explain_sigma=max(grow, 1.5) / s).astype(np.uint8)
     r = grow / s
     if r >= 0.5:
@@ -95,9 +103,9 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
             # a still picture with movers: closed, not grown, so their holes fill but no rim
             # grows around them, where the flow's halo lies over the still floor
             m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, disc)
-    if s > 1:
-        m = cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST)
+    if size != (fw, fh):
+        m = cv2.resize(m, (fw, fh), interpolation=cv2.INTER_NEAREST)
     # the flow where m is set, 0 elsewhere (a third of the time of flow * m)
-    out = np.zeros((h, w, 2), np.float32)
+    out = np.zeros((fh, fw, 2), np.float32)
     cv2.copyTo(np.ascontiguousarray(flow, np.float32), m, out)
     return out
