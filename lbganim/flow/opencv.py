@@ -79,10 +79,9 @@ class OpenCVFlow(FlowProvider):
         # not resized back: a 1280x720 flow computed at half size cost 5 ms to upsample, and
         # its readers (the dots, the motion test, the grid) need no more than it holds
         flow, (w, h), (sw, sh) = self._small(prev, next)
-        flow = np.ascontiguousarray(flow, dtype=np.float32)  # OpenCV's own new array
+        flow = np.ascontiguousarray(flow, dtype=np.float32)
         if (sw, sh) != (w, h):
-            flow[:, :, 0] *= np.float32(w / sw)
-            flow[:, :, 1] *= np.float32(h / sh)
+            flow = cv2.multiply(flow, (w / sw, h / sh, 0.0, 0.0))  # per channel, in one pass
         return flow
 
     def __repr__(self):

@@ -79,9 +79,10 @@ def supported_flow(prev_u8: np.ndarray, next_u8: np.ndarray, flow: np.ndarray, *
     h, w = prev_u8.shape
     fh, fw = flow.shape[:2]
     if (fw, fh) != (w, h):
-        # the flow's own grid: the frames resized to it, the vectors to its pixels
+        # the flow's own grid: the frames resized to it, the vectors to its pixels (per
+        # channel by OpenCV: numpy's broadcast over a last axis of 2 took 3 ms at 640x360)
         size, s = (fw, fh), w / fw
-        f = flow * np.array([fw / w, fh / h], np.float32)
+        f = cv2.multiply(np.ascontiguousarray(flow, np.float32), (fw / w, fh / h, 0.0, 0.0))
     else:
         s = 2 if min(h, w) >= 32 else 1
         size = ((w + 1) // 2, (h + 1) // 2) if s > 1 else (w, h)
