@@ -85,6 +85,9 @@ def test_one_grey_conversion():
     rho, g = D.frame_density(rgb)
     np.testing.assert_array_equal(g, grey_u8(rgb))
     np.testing.assert_allclose(rho, D.darkness(g / np.float32(255.0)), atol=1e-6)
+    for dp in (D.DensityParams(gamma=1.7), D.DensityParams(invert=True)):  # the table, exactly
+        rho, g = D.frame_density(rgb, dp)
+        assert rho.dtype == np.float32 and np.array_equal(rho, D.darkness_table(dp)[g])
 
 
 def test_nan_frames_refused_by_video_as_by_image(tmp_path, capsys):
