@@ -57,3 +57,40 @@ def test_settled_cells_leave_the_frame_iterations():
         rb, _ = ratio_to_still(b.result, rho_of(f))
         ra, _ = ratio_to_still(a.result, rho_of(f))
         assert rb <= 1.1 * ra + 0.05, (rb, ra)
+
+
+def test_frames_start_from_the_last_frames_neighbours(monkeypatch):
+    """A frame's first cell pass starts from the previous frame's neighbour lists (a search
+    from nothing costs about a fifth more a cell), the lists of the dots an active set left
+    alone included; the frames are the same bit for bit as without the lists."""
+    from lbganim.kernels import voronoi as V
+    from lbganim.stipple import Stippler
+    from lbganim.video.animate import Animator
+
+    frames, flow = half_moving_clip(n=5)
+    passes = []  # per frame, per pass: the share of the visited cells with a list
+    compute_stats, frame = Stippler.compute_stats, Animator.frame
+
+    def recording(self, sites=None):
+        known = self._cand if self._cand is not None else self._neighbours
+        visit = np.arange(len(self.xy)) if sites is None else np.flatnonzero(sites)
+        passes[-1].append(0.0 if known is None else float(np.mean(known[visit, 0] != V.UNKNOWN)))
+        return compute_stats(self, sites)
+
+    def framing(self, *args, **kwargs):
+        passes.append([])
+        return frame(self, *args, **kwargs)
+
+    monkeypatch.setattr(Stippler, "compute_stats", recording)
+    monkeypatch.setattr(Animator, "frame", framing)
+    with_lists = [res.result for res in run(frames, flow)]
+    assert passes[0][0] == 0.0  # frame 0 is a still from one point
+    for k, shares in enumerate(passes[1:], 1):
+        assert len(shares) >= 3 and min(shares) > 0.95, (k, shares)
+
+    monkeypatch.setattr(Stippler, "neighbour_cache", lambda self: None)
+    passes.clear()
+    without = [res.result for res in run(frames, flow)]
+    assert all(shares[0] == 0.0 for shares in passes)  # each frame searched from nothing
+    for a, b in zip(with_lists, without):
+        assert np.array_equal(a.xy, b.xy) and np.array_equal(a.id, b.id)

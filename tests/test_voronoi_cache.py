@@ -29,13 +29,12 @@ def kernel(st, xy, cand=NONE, record=False):
 
 
 def assert_same_cells(a, b, width, height):
-    """Equal up to the rounding of a different cut order (the second moments are
-    differences of squares of coordinates, so they are compared at that scale)."""
-    for col in (V.MASS, V.AREA, V.CX, V.CY, V.RHO2, V.RIN):
-        np.testing.assert_allclose(a[:, col], b[:, col], rtol=1e-12, atol=1e-9)
-    scale = max(width, height) ** 2
-    for col in (V.IXX, V.IXY, V.IYY):
-        np.testing.assert_allclose(a[:, col], b[:, col], rtol=0, atol=1e-12 * scale)
+    """The same cells bit for bit: each vertex is recomputed from the two lines that meet
+    there, so the order the cuts came in (which the candidate lists decide) leaves no trace."""
+    assert a.shape == b.shape
+    bad = np.flatnonzero((a != b).any(axis=1))
+    assert len(bad) == 0, (f"{len(bad)} cells differ, e.g. cell {bad[0]}: {a[bad[0]]} against {b[bad[0]]}"
+                           if len(bad) else "")
 
 
 def lists(found):

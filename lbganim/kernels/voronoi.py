@@ -120,6 +120,8 @@ def build_buckets(xy, bucket_size, gw, gh, start, order):
 #: rows of a polygon buffer: vertex x, vertex y, label of the edge from the vertex to the
 #: next, signed distance scratch
 _PX, _PY, _PL, _PD = range(4)
+#: edge labels of the domain rectangle's sides (a site's bisector is labelled with the site)
+_BOTTOM, _RIGHT, _TOP, _LEFT = -1, -2, -3, -4
 
 
 @jit(inline="always")
@@ -129,7 +131,7 @@ def _clip(poly, cur, nv, ax, ay, c, j):
     ``poly`` is float64 (2, 4, MAX_VERTS): two buffers used in turn, so a cut never copies
     (the copy, and a capacity check inside the loop, made a cut 3-4x slower, measured).
     Row ``_PL`` labels the edge from vertex k to k + 1 with the site whose bisector it lies
-    on (-1: the domain's side); the new edge along the cut gets ``j``.
+    on (negative: a side of the domain); the new edge along the cut gets ``j``.
     Returns -1 when no vertex lies outside (the polygon is unchanged and nothing is
     written): most candidate bisectors miss the cell, and this test is cheap. Each vertex
     writes at most two, so a polygon of more than MAX_VERTS / 2 vertices, which a Voronoi
@@ -222,9 +224,73 @@ def _domain(poly, width, height):
     poly[0, _PY, 2] = height
     poly[0, _PX, 3] = 0.0
     poly[0, _PY, 3] = height
-    for k in range(4):
-        poly[0, _PL, k] = -1.0
+    poly[0, _PL, 0] = _BOTTOM
+    poly[0, _PL, 1] = _RIGHT
+    poly[0, _PL, 2] = _TOP
+    poly[0, _PL, 3] = _LEFT
     return 4
+
+
+@jit(inline="always")
+def _edge_line(j, xy, x, y, width, height):
+    """(a_x, a_y, c): the line a.v = c of an edge labelled j of site (x, y)'s polygon."""
+    if j >= 0:
+        ax = xy[j, 0] - x
+        ay = xy[j, 1] - y
+        return ax, ay, 0.5 * (ax * (xy[j, 0] + x) + ay * (xy[j, 1] + y))
+    if j == _BOTTOM:
+        return 0.0, 1.0, 0.0
+    if j == _RIGHT:
+        return 1.0, 0.0, width
+    if j == _TOP:
+        return 0.0, 1.0, height
+    return 1.0, 0.0, 0.0
+
+
+@jit(inline="always")
+def _canonical(i, xy, poly, cur, nv, width, height):
+    """Each vertex of site i's polygon recomputed from the two lines that meet there (the
+    labels of its edges), so a cell's coordinates do not depend on the order its cuts came
+    in: cells from any candidate lists, or from a search from nothing, are the same bit for
+    bit. Returns the vertex count.
+
+    A polygon runs counter-clockwise whatever its history, so a vertex is always the
+    meeting of the same incoming and outgoing line, computed by the same operations. A
+    vertex between two edges on one line (a coincident twin's bisector, which only a
+    rounding cut leaves) is dropped; one whose meeting rounding would move by more than
+    1e-6 of the domain (lines within rounding of parallel) stays where the clip put it.
+    """
+    x = xy[i, 0]
+    y = xy[i, 1]
+    tol = 1e-6 * (width + height)
+    ax, ay, c1 = _edge_line(int(poly[cur, _PL, nv - 1]), xy, x, y, width, height)
+    drop = 0
+    for k in range(nv):
+        bx, by, c2 = _edge_line(int(poly[cur, _PL, k]), xy, x, y, width, height)
+        det = ax * by - ay * bx
+        poly[cur, _PD, k] = 1.0  # kept
+        # (a fused multiply-add leaves a det of rounding size, not 0, for one line twice)
+        if abs(det) > 1e-9 * (abs(ax * by) + abs(ay * bx)):
+            inv = 1.0 / det
+            vx = (c1 * by - c2 * ay) * inv
+            vy = (ax * c2 - bx * c1) * inv
+            if abs(vx - poly[cur, _PX, k]) + abs(vy - poly[cur, _PY, k]) < tol:
+                poly[cur, _PX, k] = vx
+                poly[cur, _PY, k] = vy
+        elif ax == bx and ay == by and c1 == c2:
+            poly[cur, _PD, k] = 0.0
+            drop += 1
+        ax, ay, c1 = bx, by, c2
+    if drop == 0 or nv - drop < 3:
+        return nv
+    m = 0
+    for k in range(nv):
+        if poly[cur, _PD, k] != 0.0:
+            poly[cur, _PX, m] = poly[cur, _PX, k]
+            poly[cur, _PY, m] = poly[cur, _PY, k]
+            poly[cur, _PL, m] = poly[cur, _PL, k]
+            m += 1
+    return m
 
 
 @jit(inline="always")
@@ -638,6 +704,8 @@ def cell_stats_cached(xy, width, height, grid, tables, ss, use_extra, cand, neig
                 nv, cur = _search_cached(i, xy, width, height, grid, cand, poly, sxy, buf)
             else:
                 nv, cur = _search(i, xy, width, height, grid, poly, cand_j, cand_d)
+            if nv >= 3:
+                nv = _canonical(i, xy, poly, cur, nv, width, height)
             px = poly[cur, _PX]
             py = poly[cur, _PY]
             if record:

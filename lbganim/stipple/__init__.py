@@ -389,13 +389,13 @@ class Stippler:
         self.next_id += splits
         if self._neighbours is not None:
             # as in step(): the kept points first, then the active cells' new points; the
-            # kept points are never computed again (they stay inactive), so their lists
-            # are not carried (-1: unknown), only the active cells' lists, which name them
+            # kept points' lists are carried too (this frame does not compute them again,
+            # the next frame starts from them: neighbour_cache)
             m = len(act)
             count = np.ones(m, np.int64)
             first = np.empty(m, np.int64)
             first[rest] = np.arange(len(rest))
-            parent = np.full(len(rest), -1, np.int64)
+            parent = rest.astype(np.int64)
             if n:
                 count[idx] = counts
                 first[idx] = len(rest) + np.cumsum(counts) - counts

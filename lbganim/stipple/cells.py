@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..density import check_density
+from ..kernels import frame as F
 from ..kernels import lbg as K
 from ..kernels import voronoi as V
 from ..params import StippleParams
@@ -122,13 +123,11 @@ def overrelax(out_xy, xy, decision, omega, width, height):
 
 def _carry_by_id(cache: NeighbourCache, ids: np.ndarray) -> np.ndarray:
     """Candidate lists for the points with ``ids`` from a cache of other points, by id."""
-    old = np.asarray(cache.ids, np.int64)
-    order = np.argsort(old, kind="stable")
-    pos = np.minimum(np.searchsorted(old, ids, sorter=order), max(len(old) - 1, 0))
-    found = old[order[pos]] == ids if len(old) else np.zeros(len(ids), bool)
-    parent = np.where(found, order[pos], -1).astype(np.int64)
+    old = np.ascontiguousarray(cache.ids, np.int64)
+    parent, _ = F.slots(old, np.ascontiguousarray(ids, np.int64))  # one pass where ids are dense
+    found = np.flatnonzero(parent >= 0)
     first = np.full(len(old), -1, np.int64)
-    first[parent[found]] = np.flatnonzero(found)
+    first[parent[found]] = found
     count = (first >= 0).astype(np.int64)
     cand = np.empty((len(ids), V.MAX_NEIGHBOURS), np.int32)
     V.carry_neighbours(np.ascontiguousarray(cache.lists, np.int32), parent, first, count, cand)

@@ -178,6 +178,10 @@ class Animator:
         self._smap = None
         self.grid = None  # lbganim.video.active.ActiveGrid, made by frame 0
         self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
+        #: the last frame's cell neighbours, the next frame's candidates (the cells are the
+        #: same without them, bit for bit; with them the first pass of a frame costs what the
+        #: others do, not a search from nothing: a fifth more a cell)
+        self.neighbours = None
         #: (the grid's reference grey, its darkness), so the tone wake maps the grey once
         self._reference_darkness = (None, None)
 
@@ -200,6 +204,7 @@ class Animator:
         from .active import ActiveGrid
 
         self.prev = Result.from_points(points, width, height)
+        self.neighbours = None  # not saved: the same cells, searched from nothing once
         self.step_counter = int(points["step_counter"])
         self.size_scale = float(points["size_scale"])
         self.detector.restore(points["differences"], grey_u8)
@@ -298,6 +303,7 @@ class Animator:
         st = self._new_stippler(rho, size_map, tables, step_counter=origin, next_id=origin)
         st.init_random()
         res = st.run()
+        self.neighbours = st.neighbour_cache()
         self.step_counter = st.step_counter
         self.size_scale = st.size_scale
         h, w = rho.shape
@@ -370,7 +376,7 @@ class Animator:
             known = dict(diameter=np.asarray(prev.diameter)[keep], mass_ratio=np.asarray(prev.mass_ratio)[keep],
                          active=self.grid.active_points(cells, xy[keep]),
                          freeze=ap.freeze_threshold * self.grid.spacing)
-        st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id, **known)
+        st.set_points(xy[keep], prev.id[keep], next_id=prev.next_id, neighbours=self.neighbours, **known)
         if len(st.xy) == 0:  # everything left the picture: start again
             st.init_random()
         start_xy, start_ids = st.xy, st.ids
@@ -398,6 +404,7 @@ class Animator:
             st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=tone)
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
+        self.neighbours = st.neighbour_cache()
         self.step_counter = st.step_counter
         if use_active and ap.snap:
             _snap(res.xy, res.id, start_xy, start_ids, ap.move_threshold * self.grid.spacing)
