@@ -165,3 +165,22 @@ def test_cached_results_do_not_depend_on_the_thread_count(rng):
         numba.set_num_threads(n0)
     b, fb = kernel(st, moved, cand=found, record=True)
     assert np.array_equal(a, b) and lists(fa) == lists(fb)
+
+
+def test_prefetch_compiles_for_the_kernels_arrays_and_changes_nothing():
+    """The prefetch hint on 2-d and 3-d arrays of the kernels' types: it compiles, and
+    leaves the arrays and the values read after it as they were."""
+    from numba import njit
+
+    from lbganim.kernels._prefetch import prefetch
+
+    @njit
+    def read_after_prefetch(a, i, j):
+        prefetch(a, i, j)
+        return a[i, j] if a.ndim == 2 else a[i, j, 0]
+
+    for a in (np.arange(12.0).reshape(3, 4), np.arange(24, dtype=np.int32).reshape(2, 3, 4),
+              np.arange(6, dtype=np.int64).reshape(3, 2)):
+        before = a.copy()
+        assert read_after_prefetch(a, 1, 1) == (a[1, 1] if a.ndim == 2 else a[1, 1, 0])
+        assert np.array_equal(a, before)

@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from ._jit import jit, pjit
+from ._prefetch import prefetch
 
 #: columns of the statistics array
 MASS, CX, CY, IXX, IXY, IYY, AREA, RHO2, MAP, RIN = range(10)
@@ -556,6 +557,10 @@ def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi
             # unconditional stores: a compare-and-store per crossing mispredicts
             xlo[k] = min(xlo[k], xc)
             xhi[k] = max(xhi[k], xc)
+            # a crossing is one end of its scanline: the table rows are far apart (30 KB at
+            # 1280 px), so all the ends' cache lines are asked for now, not waited for one
+            # by one in the loop below
+            prefetch(tables, t // ss, min(max(int(xc), 0), w - 1))
     mass = 0.0
     sx = 0.0
     sy = 0.0
@@ -700,6 +705,22 @@ def cell_stats_cached(xy, width, height, grid, tables, ss, use_extra, cand, neig
         hi = (ch + 1) * k // n_chunks
         for s in range(lo, hi):
             i = visit[s]
+            # the next cells' rows of the per-site arrays, read in bucket order, not index
+            # order: the list two ahead, then the sites named by the list one ahead (asked
+            # for one cell ago), and the rows the next cell writes
+            if cached and s + 2 < hi:
+                prefetch(cand, visit[s + 2], 0)
+            if s + 1 < hi:
+                nx = visit[s + 1]
+                prefetch(stats, nx, 0)
+                if record:
+                    prefetch(neighbours, nx, 0)
+                if cached and cand[nx, 0] != UNKNOWN:
+                    for c in range(cand.shape[1]):
+                        j = cand[nx, c]
+                        if j < 0:
+                            break
+                        prefetch(xy, j, 0)
             if cached and cand[i, 0] != UNKNOWN:
                 nv, cur = _search_cached(i, xy, width, height, grid, cand, poly, sxy, buf)
             else:
