@@ -559,8 +559,9 @@ def _integrate(i, xy, width, height, tables, ss, use_extra, px, py, nv, xlo, xhi
             xhi[k] = max(xhi[k], xc)
             # a crossing is one end of its scanline: the table rows are far apart (30 KB at
             # 1280 px), so all the ends' cache lines are asked for now, not waited for one
-            # by one in the loop below
-            prefetch(tables, t // ss, min(max(int(xc), 0), w - 1))
+            # by one in the loop below (the row as (t + 1/2) / ss, floored: t // ss without
+            # an integer division)
+            prefetch(tables, int((t + 0.5) * inv), min(max(int(xc), 0), w - 1))
     mass = 0.0
     sx = 0.0
     sy = 0.0
