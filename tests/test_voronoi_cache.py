@@ -28,7 +28,7 @@ def kernel(st, xy, cand=NONE, record=False):
     return stats, found
 
 
-def assert_same_cells(a, b, width, height):
+def assert_same_cells(a, b):
     """The same cells bit for bit: each vertex is recomputed from the two lines that meet
     there, so the order the cuts came in (which the candidate lists decide) leaves no trace."""
     assert a.shape == b.shape
@@ -73,7 +73,7 @@ def test_cached_search_equals_search_from_nothing_after_moves(rng, move):
     moved = np.clip(xy + rng.uniform(-move, move, xy.shape), 0, (120, 90))
     ref, _ = kernel(st, moved)
     got, _ = kernel(st, moved, cand=found)
-    assert_same_cells(got, ref, 120, 90)
+    assert_same_cells(got, ref)
 
 
 def test_any_candidate_lists_give_the_exact_cells(rng):
@@ -89,7 +89,7 @@ def test_any_candidate_lists_give_the_exact_cells(rng):
     unknown[::2, 0] = V.UNKNOWN  # every other cell falls back to the search from nothing
     for cand in (random_lists, empty, unknown):
         got, _ = kernel(st, xy, cand=cand)
-        assert_same_cells(got, ref, 60, 60)
+        assert_same_cells(got, ref)
 
 
 def test_cached_search_with_coincident_and_clustered_sites(rng):
@@ -99,7 +99,7 @@ def test_cached_search_with_coincident_and_clustered_sites(rng):
     _, found = kernel(st, xy, record=True)
     ref, _ = kernel(st, xy)
     got, _ = kernel(st, xy, cand=found)
-    assert_same_cells(got, ref, 32, 32)
+    assert_same_cells(got, ref)
     assert got[-1, V.AREA] == 0 and got[-2, V.AREA] > 0  # the lower index owns the cell
 
 
@@ -119,7 +119,7 @@ def test_iterations_with_splits_and_removals_use_exact_cells(rng):
         had_lists = cached._cand is not None
         got = cached.compute_stats()
         ref, _ = kernel(Stippler(rho, p), cached.xy)
-        assert_same_cells(got, ref, 100, 80)
+        assert_same_cells(got, ref)
         assert had_lists == (k > 0)
         s, r, _ = cached.step(lower, upper)
         plain.step(lower, upper)
@@ -148,7 +148,7 @@ def test_lists_carried_to_another_frame_by_id(rng):
     assert np.count_nonzero(nxt._cand[:, 0] >= 0) > len(keep) // 2
     got = nxt.compute_stats()
     ref, _ = kernel(Stippler(rho, p), xy)
-    assert_same_cells(got, ref, 90, 70)
+    assert_same_cells(got, ref)
 
 
 def test_cached_results_do_not_depend_on_the_thread_count(rng):
