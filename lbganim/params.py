@@ -268,6 +268,18 @@ class AnimateParams(ParamGroup):
                                             "(else a zoom or a fade drifts off it)")
     frame_lower: float = option(0.45, lo=0.0, help="fixed remove threshold T_l of frames after the first")
     frame_upper: float = option(1.55, gt=0.0, help="fixed split threshold T_u of frames after the first")
+    static_lower: float = option(0.2, lo=0.0,
+                                 help="remove threshold T_l of a frame where the camera is still (most of the "
+                                      "picture does not move): births and deaths there are the tone rule's, "
+                                      "where a neighbourhood is off, not a single cell's that a mover "
+                                      "covered or uncovered")
+    static_upper: float = option(2.5, gt=0.0, help="split threshold T_u of a frame where the camera is still")
+    static_balance: float = option(0.04, lo=0.0, hi=1.0,
+                                   help="a frame where the camera is still balances the count (frame_balance) "
+                                        "only by what it is off by beyond this share of the tone's count: "
+                                        "a slow exposure drift is followed, and the cells that movers "
+                                        "cover and uncover do not set off deaths around them (0: exactly; "
+                                        "1: no balance)")
     frame_fraction: float = option(1.0, gt=0.0, hi=1.0,
                                    help="share of the band's split/remove candidates that change per "
                                         "frame iteration (a seeded coin per cell)")
@@ -335,6 +347,9 @@ class AnimateParams(ParamGroup):
         if self.frame_lower >= self.frame_upper:
             raise LbganimError(f"animate.frame_lower ({self.frame_lower}) must be below "
                                f"animate.frame_upper ({self.frame_upper})")
+        if self.static_lower >= self.static_upper:
+            raise LbganimError(f"animate.static_lower ({self.static_lower}) must be below "
+                               f"animate.static_upper ({self.static_upper})")
 
 
 #: picture sides the Mandelbrot zoom accepts

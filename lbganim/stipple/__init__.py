@@ -271,18 +271,19 @@ class Stippler:
                               self.image_variance)
 
     def step(self, lower: float, upper: float, *, split=True, remove=True, balance_to=None,
-             fraction=1.0, adjust=None):
+             fraction=1.0, adjust=None, balance_slack=0.0):
         """One LBG iteration; returns (splits, removals, error).
 
         ``balance_to`` ("tone" or a point count) adds splits of the most overfull or
         removals of the emptiest kept cells until the iteration ends with that many
-        points; "tone" is the count at which the mean mass/ink ratio is 1. ``adjust``:
-        see :func:`lbg_update`. With ``self.active`` set only those cells are computed
+        points; "tone" is the count at which the mean mass/ink ratio is 1 (to within
+        ``balance_slack`` of it, a share). ``adjust``: see :func:`lbg_update`. With ``self.active`` set only those cells are computed
         and updated (balancing among them), see :meth:`_step_active`.
         """
         if self.active is not None:
             return self._step_active(lower, upper, split=split, remove=remove,
-                                     balance_to=balance_to, fraction=fraction, adjust=adjust)
+                                     balance_to=balance_to, fraction=fraction, adjust=adjust,
+                                     balance_slack=balance_slack)
         stats = self.compute_stats()
         n = len(stats)
         if n == 0:
@@ -295,7 +296,7 @@ class Stippler:
         out_xy, out_ids, decision, counts = lbg_update(
             stats, target, lower, upper, self.ids, self.next_id, width, height,
             self.params.seed, self.step_counter, split=split, remove=remove, balance_to=balance_to,
-            fraction=fraction, adjust=adjust)
+            fraction=fraction, adjust=adjust, balance_slack=balance_slack)
         err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))
         self.step_counter += 1
         splits = int((decision == K.SPLIT).sum())
@@ -331,7 +332,7 @@ class Stippler:
         """The update's new points (in the statistics' coordinates) as the stippler's."""
         return xy
 
-    def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust):
+    def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust, balance_slack=0.0):
         """One iteration over the active cells only: the others keep their points, ids,
         sizes and mass ratios exactly, and their cells are not computed. The new set
         lists the inactive points first (in their order), then the active cells'
@@ -363,7 +364,8 @@ class Stippler:
             out_xy, out_ids, decision, counts = lbg_update(
                 stats, target, lower, upper, self.ids[idx], self.next_id, self.width, self.height,
                 self.params.seed, self.step_counter, split=split, remove=remove,
-                balance_to=balance_to, fraction=fraction, adjust=adjust, balance_rest=rest_of_pool)
+                balance_to=balance_to, fraction=fraction, adjust=adjust, balance_rest=rest_of_pool,
+                balance_slack=balance_slack)
             if self.overrelax != 1.0:
                 overrelax(out_xy, self.xy[idx], decision, self.overrelax, self.width, self.height)
             err = float(np.mean(((stats[:, V.MASS] - target) / target) ** 2))

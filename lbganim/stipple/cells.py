@@ -15,7 +15,8 @@ from ..params import StippleParams
 
 
 def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, counter, *,
-               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None, balance_rest=None):
+               split=True, remove=True, balance_to=None, fraction=1.0, adjust=None, balance_rest=None,
+               balance_slack=0.0):
     """Algorithm 1's per-cell rule on computed cells: the next points and their ids.
 
     Parameters
@@ -34,6 +35,9 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         The other cells of the set being balanced, which keep their dots: the goal
         counts them ("tone": their mass/ink ratios' sum added) and this update's new
         points make up the rest.
+    balance_slack : share of the balanced set's goal count (its cells here and in
+        ``balance_rest``) by which the new count may stay off it: the balance makes up
+        only the rest of the difference (0: all of it).
     adjust : callable(decision, stats, target, ids), optional
         Changes the decisions in place after the threshold rule and the coin, before
         balancing (an animation's tone-driven births and deaths).
@@ -55,8 +59,10 @@ def lbg_update(stats, target, lower, upper, ids, next_id, width, height, seed, c
         ratio = stats[:, V.MASS] / target
         rest_ratio, rest_count = balance_rest if balance_rest is not None else (0.0, 0)
         goal = int(round(ratio.sum() + rest_ratio)) if balance_to == "tone" else int(balance_to)
+        slack = int(balance_slack * goal)
         goal -= rest_count
         k = goal - int(decision.astype(np.int64).sum())
+        k = max(k - slack, 0) if k > 0 else min(k + slack, 0)
         kept = np.flatnonzero(decision == K.KEEP)
         if k > 0:
             decision[extreme_cells(kept, ratio[kept], k, largest=True)] = K.SPLIT

@@ -21,7 +21,11 @@ where the *regional* tone is off (:mod:`lbganim.video.tone`): where a neighbourh
 over its ink leaves [1 - tone_tolerance, 1 + tone_tolerance], its fullest cells
 split or its emptiest lose their dots, by a seeded coin whose odds grow with the
 error. So the tone follows the content (no ghost of a dark object that has left)
-with no churn where it is right. A scene cut (found by :class:`lbganim.video.shots.CutDetector`,
+with no churn where it is right. Where the camera is still (most of the picture does not
+move) and only part of the picture changes, the band is wider, [static_lower,
+static_upper], and there is no balance: a cell that a mover covers or uncovers is no
+reason for a birth or a death, nor is the count of the whole active set; the tone
+rule gives them where a neighbourhood is off. A scene cut (found by :class:`lbganim.video.shots.CutDetector`,
 or given) re-converges from one point instead, with ids and randomness that depend on
 the seed and the cut's frame index only (:func:`lbganim.video.shots.shot_origin`), so every
 shot can be rendered on its own.
@@ -381,15 +385,28 @@ class Animator:
             st.init_random()
         start_xy, start_ids = st.xy, st.ids
         n_active = int(st.active.sum()) if st.active is not None else len(st.xy)
-        lo, hi = ap.frame_lower, ap.frame_upper
+        lo, hi, balancing, slack = ap.frame_lower, ap.frame_upper, ap.frame_balance, 0.0
         adjust = self._tone_adjust(st) if ap.tone_gain > 0 else None
         iterations = ap.frame_iterations
-        if use_active and ap.camera_iterations and camera_moves(motion.coarse_flow, ap.flow_threshold):
+        moving = use_active and camera_moves(motion.coarse_flow, ap.flow_threshold)
+        if moving and ap.camera_iterations:
             # nearly every cell is worked on in every iteration: over-relaxed steps reach
             # the same tone in fewer (on the camera-motion bench clip, 3 at 1.5 against 4
             # plain: tone against stills mean 1.07 both, a fifth fewer cells computed)
             iterations = ap.camera_iterations
             st.overrelax = ap.camera_overrelax
+        elif (use_active and not moving and adjust is not None
+              and n_active <= STILL_PICTURE * len(st.xy)):
+            # a still camera, and movers on a still background. A cell that a mover
+            # covers or uncovers has its mass jump, and the band split or removed it; the
+            # balance then removed the emptiest active cells, on the still floor around
+            # the movers. Both gave the tone rule's births and deaths again
+            # (static-camera walkers, 1280x720, 100 frames: tone flicker over the input's
+            # 1.30 -> 1.19, tone against stills 1.23 / 1.07 -> 1.21 / 1.05). A picture
+            # that changes as a whole (a fade) keeps the balance: it follows the tone
+            # in a frame or two, the tone rule alone lags it
+            lo, hi, slack = ap.static_lower, ap.static_upper, ap.static_balance
+            balancing = balancing and slack < 1.0
         for k in range(iterations):
             # the flow moved ink (a zoom spreads the dots, a fade lightens them): the
             # last-but-one split/remove iteration also gives births and deaths where the
@@ -397,11 +414,12 @@ class Animator:
             # count drifts off again in a fade; at the last, neighbouring removals leave
             # holes that no iteration splits)
             at = max(iterations - 2, 0)
-            balance = (self.sp.points or "tone") if ap.frame_balance and k == at else None
-            # after the balance only the band acts (it splits the cells a removal left
-            # too large); the tone rule would move the count off the balance again
-            tone = adjust if not (ap.frame_balance and k > at) else None
-            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=tone)
+            balance = (self.sp.points or "tone") if balancing and k == at else None
+            # after an exact balance only the band acts (it splits the cells a removal
+            # left too large); the tone rule would move the count off the balance again.
+            # A balance with slack leaves the count to the tone rule within it
+            tone = adjust if not (balancing and k > at and slack == 0.0) else None
+            st.step(lo, hi, balance_to=balance, fraction=ap.frame_fraction, adjust=tone, balance_slack=slack)
         st.relax(ap.frame_relax)
         res = st.result(fresh=False)
         self.neighbours = st.neighbour_cache()
@@ -514,6 +532,12 @@ class Animator:
 
         return adjust
 
+
+#: share of a frame's dots active at its start above which a still camera's picture is
+#: taken to change as a whole (a fade, an exposure change: all of them; static-camera
+#: walkers 0.45-0.62, the benchmark's static clip 0.02-0.06): it keeps the frame band and
+#: the balance, not the static ones
+STILL_PICTURE = 0.75
 
 #: share of the active grid's cells the flow moves above which the camera is taken to move
 #: (camera_iterations): 0.86-0.9 on the benchmark's pan and zoom, 0.01 on its static camera;
