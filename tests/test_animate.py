@@ -152,6 +152,11 @@ def test_animate_params_validation():
     for lo, hi in ((1.0, 1.0), (1.2, 0.9)):
         with pytest.raises(LbganimError, match="frame_lower"):
             AnimateParams(frame_lower=lo, frame_upper=hi)
+        with pytest.raises(LbganimError, match="static_lower"):
+            AnimateParams(static_lower=lo, static_upper=hi)
+    for bad in (-0.1, 1.5):
+        with pytest.raises(LbganimError, match="static_balance"):
+            AnimateParams(static_balance=bad)
     with pytest.raises(LbganimError, match="flow"):
         AnimateParams(flow="lucas-kanade")
 

@@ -593,3 +593,31 @@ def test_extreme_cells_are_the_end_of_a_stable_sort_ties_included(largest):
         got = extreme_cells(cells, values, k, largest=largest)
         assert len(got) == min(k, len(cells))
         assert np.array_equal(np.sort(got), np.sort(want)), k
+
+
+def test_a_balance_with_slack_makes_up_only_the_difference_beyond_it():
+    """100 kept cells at 0.9 of their ink: the tone's count is 90, so an exact balance
+    removes the 10 emptiest; with slack 5 % (4 of the goal's 90) it removes 6, with
+    20 % none; the band alone removes nothing."""
+    from lbganim.kernels import lbg as KL
+    from lbganim.kernels import voronoi as V
+    from lbganim.stipple.cells import lbg_update
+
+    n = 100
+    target = np.full(n, 4.0)
+    stats = np.zeros((n, V.N_STATS))
+    stats[:, V.MASS] = 0.9 * target
+    stats[:, V.MASS] -= np.linspace(-0.05, 0.05, n)  # the first cells are the fullest
+    stats[:, V.CX] = np.arange(n) + 0.5
+    stats[:, V.CY] = 0.5
+    stats[:, V.AREA] = 1.0
+    ids = np.arange(n, dtype=np.int64)
+    for slack, removed in ((0.0, 10), (0.05, 6), (0.2, 0)):
+        _, out_ids, decision, _ = lbg_update(stats, target, 0.45, 1.55, ids, n, 100.0, 1.0, 0, 0,
+                                             balance_to="tone", balance_slack=slack)
+        assert int((decision == KL.REMOVE).sum()) == removed, slack
+        # the emptiest go: the last cells
+        assert np.array_equal(np.flatnonzero(decision == KL.REMOVE), np.arange(n - removed, n)), slack
+        assert len(out_ids) == n - removed
+    _, _, decision, _ = lbg_update(stats, target, 0.45, 1.55, ids, n, 100.0, 1.0, 0, 0)
+    assert np.all(decision == KL.KEEP)

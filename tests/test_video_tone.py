@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import cv2
 import numba
@@ -392,6 +393,36 @@ def test_static_camera_flicker_with_a_walker():
     flicker, survival, _ = flicker_run(frames, anim)
     assert flicker <= 1.3, flicker
     assert survival >= 0.99, survival
+
+
+def test_still_camera_frames_leave_births_and_deaths_to_the_tone_rule():
+    """A still camera with a walker: a cell that the walker covers or uncovers has its mass
+    jump, and the frame band split or removed it; the balance then removed the emptiest
+    active cells around it. In a still camera's frames the band is wider and the balance
+    has slack, so the tone rule alone gives births and deaths where a neighbourhood is off:
+    fewer of them, less flicker, the same tone. (The old path is the static settings equal
+    to the frame ones, with an exact balance.)"""
+    sp = StippleParams(size=3.0)
+    old_ap = AnimateParams(static_lower=0.45, static_upper=1.55, static_balance=0.0)
+    flick, events, ratios = {}, {}, {}
+    for name, ap in (("new", AnimateParams()), ("old", old_ap)):
+        for seed in (0, 1):
+            frames = walker_clip(n=30, seed=seed)
+            anim = Animator(sp, DP, ap, make_flow("dis-fast"))
+            f, survival, pts = flicker_run(frames, anim)
+            assert survival >= 0.99, (name, seed, survival)
+            flick[name, seed] = f
+            events[name, seed] = sum(int((~np.isin(a["id"], b["id"])).sum() + (~np.isin(b["id"], a["id"])).sum())
+                                     for a, b in zip(pts, pts[1:]))
+            ratios[name, seed] = [ratio_to_still(SimpleNamespace(**pts[t]), rho_of(frames[t]), sp)[0]
+                                  for t in (15, 29)]
+    # measured: flicker 1.27 -> 1.19 and 1.19 -> 1.14, births and deaths 83 -> 58 and
+    # 82 -> 60, tone against stills at frames 15 and 29 0.99-1.11 -> 1.00-1.09
+    for seed in (0, 1):
+        assert flick["new", seed] < 0.97 * flick["old", seed], flick
+        assert events["new", seed] < 0.85 * events["old", seed], events
+        assert max(ratios["new", seed]) <= 1.15, ratios
+        assert np.mean(ratios["new", seed]) <= np.mean(ratios["old", seed]) + 0.02, ratios
 
 
 def test_dim_footage_cut_restarts_the_shot():
