@@ -274,6 +274,11 @@ class AnimateParams(ParamGroup):
                                       "where a neighbourhood is off, not a single cell's that a mover "
                                       "covered or uncovered")
     static_upper: float = option(2.5, gt=0.0, help="split threshold T_u of a frame where the camera is still")
+    static_step: float = option(1.0, gt=0.0, hi=1.0,
+                                help="where the camera is still, a frame's kept dots move this share of the "
+                                     "way to their centroids (damped Lloyd steps: the still dots beside a "
+                                     "mover are pulled to and fro less, crowds flicker less; slow pans "
+                                     "over smooth pictures drift more; 1: plain Lloyd steps)")
     static_balance: float = option(0.04, lo=0.0, hi=1.0,
                                    help="a frame where the camera is still balances the count (frame_balance) "
                                         "only by what it is off by beyond this share of the tone's count: "

@@ -157,6 +157,8 @@ def test_animate_params_validation():
     for bad in (-0.1, 1.5):
         with pytest.raises(LbganimError, match="static_balance"):
             AnimateParams(static_balance=bad)
+        with pytest.raises(LbganimError, match="static_step"):
+            AnimateParams(static_step=bad if bad > 0 else 0.0)
     with pytest.raises(LbganimError, match="flow"):
         AnimateParams(flow="lucas-kanade")
 

@@ -403,7 +403,7 @@ def test_still_camera_frames_leave_births_and_deaths_to_the_tone_rule():
     fewer of them, less flicker, the same tone. (The old path is the static settings equal
     to the frame ones, with an exact balance.)"""
     sp = StippleParams(size=3.0)
-    old_ap = AnimateParams(static_lower=0.45, static_upper=1.55, static_balance=0.0)
+    old_ap = AnimateParams(static_lower=0.45, static_upper=1.55, static_balance=0.0, static_step=1.0)
     flick, events, ratios = {}, {}, {}
     for name, ap in (("new", AnimateParams()), ("old", old_ap)):
         for seed in (0, 1):

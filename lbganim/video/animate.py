@@ -407,6 +407,9 @@ class Animator:
             # in a frame or two, the tone rule alone lags it
             lo, hi, slack = ap.static_lower, ap.static_upper, ap.static_balance
             balancing = balancing and slack < 1.0
+            # damped steps (static_step < 1) move the still dots beside a passing walker,
+            # pulled to and fro by its cells' changes, less (docs/video.md)
+            st.overrelax = ap.static_step
         for k in range(iterations):
             # the flow moved ink (a zoom spreads the dots, a fade lightens them): the
             # last-but-one split/remove iteration also gives births and deaths where the
