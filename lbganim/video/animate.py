@@ -23,9 +23,10 @@ split or its emptiest lose their dots, by a seeded coin whose odds grow with the
 error. So the tone follows the content (no ghost of a dark object that has left)
 with no churn where it is right. Where the camera is still (most of the picture does not
 move) and only part of the picture changes, the band is wider, [static_lower,
-static_upper], and there is no balance: a cell that a mover covers or uncovers is no
-reason for a birth or a death, nor is the count of the whole active set; the tone
-rule gives them where a neighbourhood is off. A scene cut (found by :class:`lbganim.video.shots.CutDetector`,
+static_upper], and the count is balanced only by what it is off beyond
+``static_balance``: a cell that a mover covers or uncovers is no reason for a birth or
+a death, nor is a small miss of the active set's count; the tone rule gives them where
+a neighbourhood is off. A scene cut (found by :class:`lbganim.video.shots.CutDetector`,
 or given) re-converges from one point instead, with ids and randomness that depend on
 the seed and the cut's frame index only (:func:`lbganim.video.shots.shot_origin`), so every
 shot can be rendered on its own.
@@ -400,8 +401,9 @@ class Animator:
             # a still camera, and movers on a still background. A cell that a mover
             # covers or uncovers has its mass jump, and the band split or removed it; the
             # balance then removed the emptiest active cells, on the still floor around
-            # the movers. Both gave the tone rule's births and deaths again
-            # (static-camera walkers, 1280x720, 100 frames: tone flicker over the input's
+            # the movers. Here the tone rule alone gives births and deaths, where a
+            # neighbourhood is off, and the balance only corrects a count off by more
+            # than static_balance (static-camera walkers, 1280x720, 100 frames: tone flicker over the input's
             # 1.30 -> 1.19, tone against stills 1.23 / 1.07 -> 1.21 / 1.05). A picture
             # that changes as a whole (a fade) keeps the balance: it follows the tone
             # in a frame or two, the tone rule alone lags it
