@@ -277,8 +277,9 @@ class Stippler:
         ``balance_to`` ("tone" or a point count) adds splits of the most overfull or
         removals of the emptiest kept cells until the iteration ends with that many
         points; "tone" is the count at which the mean mass/ink ratio is 1 (to within
-        ``balance_slack`` of it, a share). ``adjust``: see :func:`lbg_update`. With ``self.active`` set only those cells are computed
-        and updated (balancing among them), see :meth:`_step_active`.
+        ``balance_slack`` of it, a share). ``adjust``: see :func:`lbg_update`. With
+        ``self.active`` set only those cells are computed and updated (balancing among
+        them), see :meth:`_step_active`.
         """
         if self.active is not None:
             return self._step_active(lower, upper, split=split, remove=remove,
@@ -332,7 +333,7 @@ class Stippler:
         """The update's new points (in the statistics' coordinates) as the stippler's."""
         return xy
 
-    def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust, balance_slack=0.0):
+    def _step_active(self, lower, upper, *, split, remove, balance_to, fraction, adjust, balance_slack):
         """One iteration over the active cells only: the others keep their points, ids,
         sizes and mass ratios exactly, and their cells are not computed. The new set
         lists the inactive points first (in their order), then the active cells'
