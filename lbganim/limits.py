@@ -18,9 +18,12 @@ from .errors import LbganimError
 #: and map size models), and the conversion temporaries.
 STIPPLE_BYTES_PER_PIXEL = 4 + 4 + 8 * 3 + 16
 STIPPLE_BYTES_PER_PIXEL_EXTRA_TABLES = STIPPLE_BYTES_PER_PIXEL + 8 * 2
+#: Prefix tables an animation keeps (lbganim.stipple.cells.TablePool): the frame being
+#: stippled, the last one, those prepared ahead, and one spare.
+FRAME_TABLES = 6
 #: Per pixel of an animation frame on top of that: RGB frame, 8-bit grey, flow (2 float32)
-#: for two frames, and a rendered frame in the encoder's queue.
-ANIMATE_BYTES_PER_PIXEL = 2 * (3 + 1 + 8) + 4 * 3
+#: for two frames, a rendered frame in the encoder's queue, and the other frames' tables.
+ANIMATE_BYTES_PER_PIXEL = 2 * (3 + 1 + 8) + 4 * 3 + 8 * 3 * (FRAME_TABLES - 1)
 
 
 def _meminfo_available() -> float:

@@ -160,6 +160,38 @@ def test_density_tables_made_ahead_are_the_stipplers_own(rng, model):
                     make_flow("dis-fast")).tables_of(rho) is None  # its map is read by the stippling
 
 
+def test_table_pool_reuses_an_array_only_once_nothing_else_holds_it(rng):
+    """The prefix tables of consecutive frames go into the memory of earlier frames' tables
+    once those are dropped (fresh pages cost more than the sums), never into tables still
+    held (a frame being stippled, one queued ahead, or a view of them); the tables are
+    those of density_tables, bit for bit, whatever array they were written into."""
+    from lbganim.stipple import density_tables
+    from lbganim.stipple.cells import TablePool
+
+    pool = TablePool(size=3)
+    rhos = [(0.1 + 0.8 * rng.random((H, W))).astype(np.float32) for _ in range(6)]
+    held = [pool.tables(rhos[0], SP), pool.tables(rhos[1], SP)]
+    view = held[1][2:5]
+    assert held[0] is not held[1]
+    third = pool.tables(rhos[2], SP)
+    assert not any(third is a for a in held)
+    for k, t in enumerate([*held, third]):
+        assert np.array_equal(t, density_tables(rhos[k], SP))
+    address = held[0].__array_interface__["data"][0]
+    del held[0]
+    again = pool.tables(rhos[3], SP)  # the first frame's array, free now
+    assert again.__array_interface__["data"][0] == address
+    assert np.array_equal(again, density_tables(rhos[3], SP))
+    del held, third
+    # the second frame's array is still held through a view of it: not handed out
+    fourth = pool.tables(rhos[4], SP)
+    assert not np.shares_memory(fourth, view) and not np.shares_memory(fourth, again)
+    assert np.array_equal(view, density_tables(rhos[1], SP)[2:5])
+    # a new frame size (a new shot) gets arrays of its own; the pool keeps at most `size`
+    small = pool.tables(rhos[5][: H // 2], SP)
+    assert small.shape[0] == H // 2 and len(pool._arrays) <= 3
+
+
 class Stop(Exception):
     pass
 

@@ -3,11 +3,13 @@ neighbour cache the cell search starts from, and Algorithm 1's per-cell rule
 (:func:`lbg_update`: remove, keep at the centroid, or split)."""
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..density import check_density
+from ..limits import FRAME_TABLES
 from ..kernels import frame as F
 from ..kernels import lbg as K
 from ..kernels import voronoi as V
@@ -157,11 +159,47 @@ def density_tables(rho, params: StippleParams, size_map=None, *, parallel: bool 
     return _density_tables(check_density(rho), params, size_map, parallel)
 
 
-def _density_tables(rho, params, size_map, parallel=True):
+def _density_tables(rho, params, size_map, parallel=True, out=None):
     if size_map is None:
         size_map = np.zeros((1, 1), np.float32)
-    out = np.empty(_tables_shape(rho, params))
+    if out is None:
+        out = np.empty(_tables_shape(rho, params))
     kernel = V.prefix_tables if parallel else V.prefix_tables_serial
     kernel(rho, np.ascontiguousarray(size_map, np.float32), out)
     return out
 
+
+
+class TablePool:
+    """Prefix tables made into memory that earlier frames' tables used, once nothing holds
+    them any more.
+
+    A frame's tables are tens of MB (22 at 1280x720, 50 at 1920x1080). An array the
+    allocator maps afresh (glibc: any above 32 MB) is new pages, which the kernel's first
+    writes fault in, several times the cost of the sums (measured alone: 10.6 against
+    2.1 ms for 1280x720 tables; a 1920x1080 render's system time halved). The pool keeps
+    ``size`` arrays and hands one out again when its own reference is the only one left
+    (the frame that used it is done with it, and with every view of it). Every entry is
+    written, so a reused array gives the same tables bit for bit. One thread takes from a
+    pool: another thread can only drop references, which cannot make a free array busy.
+    """
+
+    def __init__(self, size: int = FRAME_TABLES):
+        self.size = size
+        self._arrays: list[np.ndarray] = []
+
+    def tables(self, rho, params: StippleParams, *, parallel: bool = True) -> np.ndarray:
+        """:func:`density_tables` of ``rho`` for ``params``, in a free array of the pool."""
+        rho = check_density(rho)
+        shape = _tables_shape(rho, params)
+        out = None
+        for a in self._arrays:
+            # references: the list, the loop's name and getrefcount's argument
+            if a.shape == shape and sys.getrefcount(a) <= 3:
+                out = a
+                break
+        if out is None:
+            out = np.empty(shape)
+            same = [a for a in self._arrays if a.shape == shape]  # a new shape: a new shot size
+            self._arrays = same[max(0, len(same) - self.size + 1):] + [out]
+        return _density_tables(rho, params, None, parallel, out)

@@ -44,6 +44,7 @@ from ..flow import FlowProvider, inside
 from ..params import AnimateParams  # noqa: F401 - defined with every group in params
 from .shots import CutDetector, shot_origin
 from ..stipple import Result, Stippler
+from ..stipple.cells import TablePool
 
 
 @dataclass
@@ -181,6 +182,7 @@ class Animator:
         self.size_scale = 1.0  # found by frame 0 for a target count, kept after it
         self._lut = None
         self._smap = None
+        self._tables = TablePool()
         self.grid = None  # lbganim.video.active.ActiveGrid, made by frame 0
         self.unsettled = np.zeros((0, 2))  # where the last frame left dots unsettled
         #: the last frame's cell neighbours, the next frame's candidates (the cells are the
@@ -282,11 +284,9 @@ class Animator:
         made ahead of the stippling (on the prefetch thread: serially, beside the
         stippler's parallel kernels); None for the size-map model (its map is read by
         the stippling)."""
-        from ..stipple import density_tables
-
         if self.sp.size_model == "map":
             return None
-        return density_tables(rho, self.sp, parallel=False)
+        return self._tables.tables(rho, self.sp, parallel=False)
 
     def _size_map(self, shape):
         """The size-map image of ``stipple.size_map`` at the frames' size (read once)."""
