@@ -65,6 +65,21 @@ def test_motion_is_no_cut(motion):
     assert max(scores) < AP.scene_cut / 3  # far from the threshold
 
 
+@pytest.mark.parametrize("motion", [translate(6.0, 2.0), translate(-15.0, 5.0), translate(0.0, 12.0)])
+def test_a_pan_faster_than_a_thumbnail_pixel_a_frame_is_no_cut(motion):
+    """A pan of 2.4-6 thumbnail pixels a frame (6-15 px on these 160 px frames; 50-120 px
+    at 1280 wide) left each frame's 3x3 ranges, and with no history for the ratio test
+    every frame of it was a cut. Aligned by the global shift it scores as a slow pan; a
+    cut inside it is still found, in dim footage too."""
+    frames = make_clip(motion, 6)
+    det = CutDetector.from_params(AP)
+    scores = [det.update(f)[1] for f in frames][1:]
+    assert max(scores) < AP.scene_cut / 3, scores
+    for lo, hi in ((0.0, 1.0), (0.15, 0.3)):
+        frames, cuts = cut_clip((3, 4), motion=motion)
+        assert detect_cuts(enumerate(dim(frames, lo, hi)), AP)[0] == cuts == [3]
+
+
 def test_hard_cuts_found_and_ratio_rule(monkeypatch):
     frames, cuts = cut_clip((4, 3, 5, 2))
     assert detect_cuts(enumerate(frames), AP)[0] == cuts

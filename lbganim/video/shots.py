@@ -10,7 +10,8 @@ frames up to it only) and cheap: it works on a small grey thumbnail and needs no
 **Score.** Both frames are shrunk (area average) to :data:`THUMB_WIDTH` pixels wide. A
 thumbnail pixel of the new frame that lies inside the [min, max] range of the previous
 frame's 3x3 neighbourhood is explained by motion of up to one thumbnail pixel (the
-downscale factor in input pixels: 15 px on a 960-wide video); what lies outside is the
+downscale factor in input pixels: 15 px on a 960-wide video), and a faster pan by the
+global shift that phase correlation finds between the thumbnails; what lies outside is the
 score, the mean distance outside that range, averaged over both directions, in grey
 units (0..1) at a thumbnail contrast of :data:`CONTRAST_REF` (a dimmer, flatter pair's
 distance is scaled up to it, at most :data:`CONTRAST_GAIN_MAX` times). The new thumbnail's mean and contrast are matched to the previous one's
@@ -49,6 +50,16 @@ TONE_STD_MIN = 1e-3
 CONTRAST_REF = 0.2
 #: ... by at most this factor (flat pictures: their noise is no cut)
 CONTRAST_GAIN_MAX = 6.0
+#: the phase correlation peak above which two thumbnails are one picture shifted (the cut
+#: score aligns them): pans, zooms and rotations of textures 0.96-1.06, unrelated textures
+#: -0.12-0.08, unrelated footage 0.34
+SHIFT_PEAK = 0.5
+#: thumbnails smaller than this on a side are not aligned (phase correlation's shifts of
+#: a 9x13 picture were off by up to 1.4 px)
+ALIGN_MIN = 16
+#: ... nor pairs that score this or less as they are (a slow pan, a still camera: the
+#: alignment, 0.4 ms, would change nothing that matters)
+ALIGN_ABOVE = 0.005
 #: scores of the current shot whose median is the reference for the ratio test
 HISTORY = 10
 #: ids and step counters of a shot starting at input frame f begin at f * SHOT_STRIDE
@@ -94,7 +105,10 @@ def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
     contrast, scaled to :data:`CONTRAST_REF` (at most :data:`CONTRAST_GAIN_MAX` times):
     the same cut between two dim, low-contrast shots (mid-to-dark grey, a thumbnail
     standard deviation of 0.03-0.05) scored 0.02-0.03 against 0.13 at full contrast, under
-    the threshold, and the animation followed the dots across it.
+    the threshold, and the animation followed the dots across it. A pair that scores
+    more than :data:`ALIGN_ABOVE` is scored again where the two overlap once aligned by
+    their global shift (phase correlation, a peak of :data:`SHIFT_PEAK` or more), and
+    the lower score counts: a pan of several thumbnail pixels a frame is no cut.
     """
     import cv2
 
@@ -107,7 +121,24 @@ def cut_score(prev: np.ndarray, next_: np.ndarray) -> float:
         hi, lo = cv2.dilate(a, k), cv2.erode(a, k)
         return float(np.maximum(np.maximum(b - hi, lo - b), 0.0).mean(dtype=np.float64))
 
-    return gain * 0.5 * (outside(prev, next_) + outside(next_, prev))
+    def both(a, b):
+        return 0.5 * (outside(a, b) + outside(b, a))
+
+    score = both(prev, next_)
+    # a pan faster than a thumbnail pixel a frame (20 px at 1280 wide; 60 px scored 0.047,
+    # above the threshold, and every frame of such a pan was a cut, the history of the
+    # ratio test restarting at each): scored again where the frames overlap, aligned by
+    # the global shift that phase correlation finds; the lower score counts
+    h, w = prev.shape
+    if gain * score > ALIGN_ABOVE and min(h, w) >= ALIGN_MIN:
+        window = cv2.createHanningWindow((w, h), cv2.CV_64F)
+        (sx, sy), peak = cv2.phaseCorrelate(prev.astype(np.float64), next_.astype(np.float64), window)
+        dx, dy = int(round(sx)), int(round(sy))  # next_(p) ~ prev(p - (dx, dy))
+        if peak >= SHIFT_PEAK and (dx or dy) and (w - abs(dx)) * (h - abs(dy)) >= h * w // 2:
+            a = prev[max(-dy, 0):h - max(dy, 0), max(-dx, 0):w - max(dx, 0)]
+            b = next_[max(dy, 0):h - max(-dy, 0), max(dx, 0):w - max(-dx, 0)]
+            score = min(score, both(a, b))
+    return gain * score
 
 
 class CutDetector:
