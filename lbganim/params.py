@@ -262,6 +262,11 @@ class AnimateParams(ParamGroup):
                                      help="where the camera moves, a frame's kept dots move this many times the "
                                           "way to their centroids (over-relaxed Lloyd steps: the same tone in "
                                           "fewer iterations)")
+    fast_motion: float = option(1.0, lo=0.0, hi=100.0,
+                                help="where a filmed camera moves (an optical flow), a frame gets one more "
+                                     "iteration for every this many dot spacings its dots moved (the median), "
+                                     "up to 5 in all: the new picture a fast pan brings in keeps up with a "
+                                     "still's tone (0: camera_iterations always)")
     frame_relax: int = option(0, lo=0, hi=10, help="relaxation-only iterations closing each frame")
     frame_balance: bool = option(True, help="the last-but-one split/remove iteration of a frame also splits/removes "
                                             "the most off (active) cells until the ink matches the tone "

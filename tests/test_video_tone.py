@@ -29,8 +29,8 @@ from lbganim.video.tone import regional_ratio
 
 import naive
 
-from helpers import (DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip, points, ratio_to_still, rho_of, run,
-                     smooth, smooth_noise, u8)
+from helpers import (CLIP_SP, DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip, make_clip, points,
+                     ratio_to_still, rho_of, run, smooth, smooth_noise, translate, u8)
 
 W, H, SP = TONE_W, TONE_H, TONE_SP  # about 150 dots on a mid-grey picture
 
@@ -429,8 +429,6 @@ def test_dim_footage_cut_restarts_the_shot():
     """A pan over a dim, low-contrast texture (grey 0.1-0.35) with a cut to another: the cut
     scored 0.033 in grey units, under the threshold, so the dots followed across it (the
     cut frame's tone 1.37x a still's, 15 % of the dots lost); found, the shot restarts."""
-    from helpers import make_clip, translate
-
     frames = make_clip(translate(3.0, 1.0), 16, seed=1, cut_at=8, cut_seed=2)
     frames = [u8(0.1 + 0.25 * f.astype(np.float32) / 255.0) for f in frames]
     h, w = frames[0].shape
@@ -518,3 +516,32 @@ def test_a_moving_camera_frame_takes_fewer_over_relaxed_iterations_for_the_same_
         anim.frame(t, f)
         counters.append(anim.step_counter)
     assert (np.diff(counters) == ap.frame_iterations).all()
+
+
+def test_a_fast_pan_gets_more_iterations_and_keeps_a_stills_tone():
+    """A pan of about 3 dot spacings a frame (12 px on 160x120, 1.3k dots), with the exact
+    flow: three over-relaxed iterations a frame left its tone drifting from a still's
+    (mean 1.16-1.26, worst 1.37-1.49 over two seeds); five (fast_motion) keep it
+    (0.97-0.99, worst 1.09-1.11). A slow pan keeps camera_iterations."""
+    fast, slow = translate(12.0, 4.0), translate(1.5, 0.7)
+    n = 12
+    frames = make_clip(fast, n)
+    flows = ExactFlow([fast.dense()] * n)
+    sampled = (3, 6, 9, 11)
+    means = {}
+    for fm in (1.0, 0.0):
+        ratios = []
+        for seed in (0, 1):
+            sp = CLIP_SP.replace(seed=seed)
+            res = run(frames, flows, AnimateParams(fast_motion=fm), sp=sp)
+            assert not any(r.cut for r in res)
+            iterations = {len(r.result.history.points) for r in res[1:]}
+            assert iterations == ({5} if fm else {3}), iterations
+            ratios += [ratio_to_still(res[t].result, rho_of(frames[t]), sp)[0] for t in sampled]
+        means[fm] = np.mean(ratios)
+        if fm:
+            assert max(ratios) <= 1.25 and means[fm] <= 1.1, ratios
+    assert means[1.0] < 0.9 * means[0.0], means
+    frames = make_clip(slow, 4)
+    res = run(frames, ExactFlow([slow.dense()] * 4), sp=CLIP_SP)
+    assert {len(r.result.history.points) for r in res[1:]} == {AnimateParams().camera_iterations}

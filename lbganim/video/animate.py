@@ -395,6 +395,8 @@ class Animator:
             # the same tone in fewer (on the camera-motion bench clip, 3 at 1.5 against 4
             # plain: tone against stills mean 1.07 both, a fifth fewer cells computed)
             iterations = ap.camera_iterations
+            if needs_frames:  # filmed: a zoom's analytic flow spreads dots, it brings in none
+                iterations += _fast_iterations(disp, self.grid.spacing, ap)
             st.overrelax = ap.camera_overrelax
         elif (use_active and not moving and adjust is not None
               and n_active <= STILL_PICTURE * len(st.xy)):
@@ -548,6 +550,28 @@ STILL_PICTURE = 0.75
 #: (camera_iterations): 0.86-0.9 on the benchmark's pan and zoom, 0.01 on its static camera;
 #: a picture half of which moves keeps the frame iterations
 CAMERA_MOVES = 0.75
+
+#: most iterations that fast camera motion gives a frame (fast_motion): the paper's 3-5
+MAX_FAST_ITERATIONS = 5
+
+
+def _fast_iterations(disp, spacing: float, ap: AnimateParams) -> int:
+    """Iterations a moving camera's frame gets beyond ``camera_iterations``: one for every
+    ``fast_motion`` dot spacings its dots moved (the median), while the frame has fewer
+    than :data:`MAX_FAST_ITERATIONS`.
+
+    A pan brings in a strip of new picture as deep as its motion, which the border's
+    cells fill by splits, and three iterations a frame left a fast pan's strip short of a
+    still's tone: a dark 640x360 pan at 2.3-3.2 spacings a frame (DIS flow) drifted from
+    1.00 to 1.18 of a still's tone error over 18 frames, 1.19 with a near-exact flow (a
+    homography fitted to it); four iterations 1.09, five 1.06. On a 12 px a frame pan
+    with the exact flow, the picture without the last 3 frames' strips scored the same
+    with three or five (0.90-1.06), the whole frame 1.10-1.27 against 0.95-1.13. The
+    benchmark's camera clips move 0.38-0.54 spacings a frame and keep three."""
+    if ap.fast_motion <= 0.0 or len(disp) == 0:
+        return 0
+    moved = float(np.median(np.hypot(disp[:, 0], disp[:, 1]))) / spacing
+    return max(0, min(int(moved / ap.fast_motion), MAX_FAST_ITERATIONS - ap.camera_iterations))
 
 
 def camera_moves(coarse_flow, flow_threshold: float) -> bool:
