@@ -345,8 +345,8 @@ class AnimateParams(ParamGroup):
     flow: str = option("dis-fast", choices=FLOW_METHODS, help="optical flow method")
     flow_scale: float = option(0.0, lo=0.0, hi=1.0,
                                help="compute the flow at this fraction of the resolution (0: automatic, "
-                                    "1/k for the largest whole k that keeps the flow at least 640 px wide: "
-                                    "1 below 1280 px, 1/2 at 1280x720, 1/3 at 1920x1080)")
+                                    "1/k for the largest whole k that keeps the flow at least 320 px wide: "
+                                    "1 below 640 px, 1/2 at 768x576, 1/4 at 1280x720, 1/6 at 1920x1080)")
     scene_cut: float = option(0.04, gt=0.0, hi=1.0,
                               help="cut score (0..1: mean grey change that motion of a thumbnail pixel "
                                    "cannot explain, see lbganim.video.shots) that marks a scene cut")

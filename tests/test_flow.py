@@ -339,18 +339,21 @@ def test_bad_flow_scale(scale):
         make_flow("dis-fast", scale=scale)
 
 
-def test_automatic_flow_scale_keeps_the_flow_at_least_640_px_wide(shifted):
+def test_automatic_flow_scale_keeps_the_flow_at_least_320_px_wide(shifted):
     from lbganim.flow import auto_flow_scale
 
     auto = make_flow("dis-fast", scale=0.0)
-    assert auto.check_size(768, 576) == (768, 576)  # narrower than 1280: full resolution
-    assert auto.check_size(1280, 720) == (640, 360)
-    assert auto.check_size(1920, 1080) == (640, 360)
-    assert auto.check_size(2000, 1000) == (667, 333)  # whole factors only: 1/3
-    assert [auto_flow_scale(w) for w in (639, 1279, 1280, 1919, 1920)] == [1.0, 1.0, 0.5, 0.5, 1 / 3]
+    assert auto.check_size(600, 400) == (600, 400)  # narrower than 640: full resolution
+    assert auto.check_size(768, 576) == (384, 288)
+    assert auto.check_size(1280, 720) == (320, 180)
+    assert auto.check_size(1920, 1080) == (320, 180)
+    assert auto.check_size(2000, 1000) == (333, 167)  # whole factors only: 1/6
+    assert [auto_flow_scale(w) for w in (319, 639, 640, 959, 960, 1280)] == [1.0, 1.0, 0.5, 0.5, 1 / 3, 0.25]
+    # a wide strip keeps the height DIS needs (12 px): 1280x40 at 1/3, not 1/4 (320x10)
+    assert auto.check_size(1280, 40) == (427, 13) and auto.check_size(1280, 20) == (1280, 20)
     # the automatic scale is the explicit one it picks, on frames it halves
-    f0, f1 = (np.ascontiguousarray(np.tile(f, (1, 5))[:, :1280]) for f in shifted)
-    assert f0.shape[1] == 1280
+    f0, f1 = (np.ascontiguousarray(np.tile(f, (1, 5))[:, :640]) for f in shifted)
+    assert f0.shape[1] == 640
     np.testing.assert_array_equal(auto(f0, f1), make_flow("dis-fast", scale=0.5)(f0, f1))
     assert not np.array_equal(auto(f0, f1), make_flow("dis-fast", scale=1.0)(f0, f1))
     # the parameter's default is the automatic one

@@ -46,7 +46,7 @@ from ..kernels.advect import sample_flow_bilinear
 # --------------------------------------------------------------------------
 
 #: the automatic flow scale (``flow_scale`` 0) keeps the flow at least this wide
-AUTO_FLOW_WIDTH = 640
+AUTO_FLOW_WIDTH = 320
 
 
 def _check_scale(scale):
@@ -59,15 +59,25 @@ def _check_scale(scale):
     return s
 
 
-def auto_flow_scale(width: int) -> float:
+def auto_flow_scale(width: int, height: int | None = None, min_side: int = 1) -> float:
     """``flow_scale`` 0's scale for frames ``width`` px wide: 1/k for the largest whole k
-    that keeps the flow at least :data:`AUTO_FLOW_WIDTH` px wide.
+    that keeps the flow at least :data:`AUTO_FLOW_WIDTH` px wide (and, given the
+    ``height``, at least ``min_side`` px high: a wide strip of a video keeps what its
+    method needs).
 
-    A dense flow of a 1280x720 frame costs DIS about 2.7x the CPU at full resolution
-    than at half, for dots several pixels apart: on camera motion the half-resolution
-    flow gave the same tone against stills and no less id survival, and flickered less
-    (``python -m lbganim.bench.tone``). Whole factors keep the area resampling exact."""
-    return 1.0 / max(1, int(width) // AUTO_FLOW_WIDTH)
+    DIS-fast's patches are 8 flow pixels: on a coarser grid each sees more of the
+    picture, and its flow is smoother where the frames show little texture. Against the
+    flow at 640 px wide (``python -m lbganim.bench.tone``, tone against stills max / mean):
+    a 1280x720 pan 1.12 / 1.07 -> 1.10 / 1.05 at a quarter, a dark 640x360 pan 1.07 / 1.01
+    -> 1.05 / 0.99 at half, 1920x1080 the same, id survival the same; the tone flicker
+    measured with one reference flow the same on static-camera walkers (1.18 -> 1.21 at
+    1280x720, 1.44 at 768x432 both) and 2.21 -> 2.01 on the static 768x576 clip; and DIS
+    costs about a quarter (8 ms less CPU a frame at 1280x720). Whole factors keep the
+    area resampling exact."""
+    k = int(width) // AUTO_FLOW_WIDTH
+    if height is not None:
+        k = min(k, int(height) // max(int(min_side), 1))
+    return 1.0 / max(1, k)
 
 
 def _check_frames(prev, next_, who):

@@ -36,7 +36,7 @@ class OpenCVFlow(FlowProvider):
         """The (W, H) the flow is computed at for w x h frames; an error if too small
         (callers check before any work)."""
         sw, sh = w, h
-        scale = self.scale_for(w)
+        scale = self.scale_for(w, h)
         if scale < 1.0:
             sw = max(1, int(round(w * scale)))
             sh = max(1, int(round(h * scale)))
@@ -47,9 +47,9 @@ class OpenCVFlow(FlowProvider):
             )
         return sw, sh
 
-    def scale_for(self, width: int) -> float:
-        """The factor frames ``width`` px wide are resized by."""
-        return self.scale if self.scale > 0 else auto_flow_scale(width)
+    def scale_for(self, width: int, height: int | None = None) -> float:
+        """The factor frames ``width`` x ``height`` px are resized by."""
+        return self.scale if self.scale > 0 else auto_flow_scale(width, height, self.min_side)
 
     def _small(self, prev, next):
         """(the flow on the grid it is computed on, in that grid's pixels; (w, h) of the
