@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..density import check_density
-from ..limits import FRAME_TABLES
 from ..kernels import frame as F
 from ..kernels import lbg as K
 from ..kernels import voronoi as V
+from ..limits import FRAME_TABLES
 from ..params import StippleParams
 
 
@@ -167,7 +167,6 @@ def _density_tables(rho, params, size_map, parallel=True, out=None):
     kernel = V.prefix_tables if parallel else V.prefix_tables_serial
     kernel(rho, np.ascontiguousarray(size_map, np.float32), out)
     return out
-
 
 
 class TablePool:
