@@ -29,8 +29,9 @@ from lbganim.video.tone import regional_ratio
 
 import naive
 
-from helpers import (CLIP_SP, DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip, make_clip, points,
-                     ratio_to_still, rho_of, run, smooth, smooth_noise, translate, u8)
+from helpers import (CLIP_H, CLIP_SP, CLIP_W, DP, TONE_H, TONE_SP, TONE_W, ExactFlow, flicker_run, half_moving_clip,
+                     make_clip, motion_texture, pixel_centres, points, ratio_to_still, rho_of, run, smooth, smooth_noise,
+                     translate, u8)
 
 W, H, SP = TONE_W, TONE_H, TONE_SP  # about 150 dots on a mid-grey picture
 
@@ -545,3 +546,27 @@ def test_a_fast_pan_gets_more_iterations_and_keeps_a_stills_tone():
     frames = make_clip(slow, 4)
     res = run(frames, ExactFlow([slow.dense()] * 4), sp=CLIP_SP)
     assert {len(r.result.history.points) for r in res[1:]} == {AnimateParams().camera_iterations}
+
+
+def test_dots_a_fast_pan_carries_into_a_flat_patch_are_parted():
+    """A pan of 2 dot spacings a frame over a texture with a flat dark disc on it (DIS
+    flow): the frames show no motion inside the disc, so its flow there is 0 and its dots
+    stay, while those carried in from its edge land on them, cells away from where the
+    grid's flow test marked. Unmarked, those cells were not iterated and the pairs stayed
+    (2-6 dots closer than 0.2 spacings to another in 7 of 13 frames, over three seeds):
+    where the flow took dots is active too, and Lloyd steps part them."""
+    from scipy.spatial import cKDTree
+
+    g, p = motion_texture(1), pixel_centres()
+    frames = []
+    for t in range(14):
+        q = p - np.array([6.0, 2.0]) * t
+        v = np.where((q[:, 0] - 60) ** 2 + (q[:, 1] - 60) ** 2 < 32 ** 2, 0.12, g(q[:, 0], q[:, 1]))
+        frames.append(u8(v.reshape(CLIP_H, CLIP_W)))
+    for seed in (0, 1, 2):
+        res = run(frames, make_flow("dis-fast"), sp=StippleParams(size=2.5, seed=seed))
+        assert not any(r.cut for r in res)
+        for r in res[1:]:
+            xy = r.result.xy
+            nearest = cKDTree(xy).query(xy, 2)[0][:, 1]
+            assert nearest.min() >= 0.2 * math.sqrt(CLIP_W * CLIP_H / len(xy)), (seed, r.index)

@@ -365,7 +365,17 @@ class Animator:
                     dark[still] = self._coarse_darkness(mean[still])
             if ap.tone_wake > 0:
                 self.unsettled = np.concatenate([self.unsettled, self._tone_changed(dark)])
-            cells = grid.mark(grey_u8, motion.coarse_flow, self.unsettled, flow_threshold=ap.flow_threshold,
+            # where the flow took dots beyond the grown marks of where they came from is
+            # active too. The grid's flow test reads the flow where content was, and a fast
+            # pan's dots land cells away: in a flat patch (a dark disc, which the frames show
+            # no motion inside: its flow is 0) the dots that came in from its edge landed on
+            # the still ones, in cells no test marked, and no iteration parted them (a dark
+            # 640x360 pan: 96-182 dots closer than 0.15 spacings to another after 18 frames,
+            # seen as dark bars; none now)
+            far = ap.active_grow * grid.spacing
+            landed = xy[keep & (disp[:, 0] * disp[:, 0] + disp[:, 1] * disp[:, 1] > far * far)]
+            cells = grid.mark(grey_u8, motion.coarse_flow, np.concatenate([self.unsettled, landed]),
+                              flow_threshold=ap.flow_threshold,
                               change_threshold=ap.change_threshold, grow=ap.active_grow,
                               coarse=motion.coarse_grey)
             if ap.tone_wake > 0:
