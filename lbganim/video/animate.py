@@ -345,7 +345,10 @@ class Animator:
             t["flow"] = 0.0
         if use_active:
             # sub-threshold flow is noise in still areas: those dots do not move at all
-            disp[np.hypot(disp[:, 0], disp[:, 1]) < ap.flow_threshold] = 0.0
+            speed = np.hypot(disp[:, 0], disp[:, 1])  # each dot's, read again below
+            noise = speed < ap.flow_threshold
+            disp[noise] = 0.0
+            speed[noise] = 0.0
         xy = prev.xy + disp
         h, w = rho.shape
         keep = inside(xy, w, h)
@@ -372,8 +375,7 @@ class Animator:
             # the still ones, in cells no test marked, and no iteration parted them (a dark
             # 640x360 pan: 96-182 dots closer than 0.15 spacings to another after 18 frames,
             # seen as dark bars; none now)
-            far = ap.active_grow * grid.spacing
-            landed = xy[keep & (disp[:, 0] * disp[:, 0] + disp[:, 1] * disp[:, 1] > far * far)]
+            landed = xy[keep & (speed > ap.active_grow * grid.spacing)]
             cells = grid.mark(grey_u8, motion.coarse_flow, np.concatenate([self.unsettled, landed]),
                               flow_threshold=ap.flow_threshold,
                               change_threshold=ap.change_threshold, grow=ap.active_grow,
@@ -406,7 +408,7 @@ class Animator:
             # plain: tone against stills mean 1.07 both, a fifth fewer cells computed)
             iterations = ap.camera_iterations
             if needs_frames:  # filmed: a zoom's analytic flow spreads dots, it brings in none
-                iterations += _fast_iterations(disp, self.grid.spacing, ap)
+                iterations += _fast_iterations(speed, self.grid.spacing, ap)
             st.overrelax = ap.camera_overrelax
         elif (use_active and not moving and adjust is not None
               and n_active <= STILL_PICTURE * len(st.xy)):
@@ -415,8 +417,9 @@ class Animator:
             # balance then removed the emptiest active cells, on the still floor around
             # the movers. Here the tone rule alone gives births and deaths, where a
             # neighbourhood is off, and the balance only corrects a count off by more
-            # than static_balance (static-camera walkers, 1280x720, 100 frames: tone flicker over the input's
-            # 1.30 -> 1.19, tone against stills 1.23 / 1.07 -> 1.21 / 1.05). A picture
+            # than static_balance (static-camera walkers, 1280x720, 100 frames: tone
+            # flicker over the input's 1.30 -> 1.19, tone against stills 1.23 / 1.07 ->
+            # 1.21 / 1.05). A picture
             # that changes as a whole (a fade) keeps the balance: it follows the tone
             # in a frame or two, the tone rule alone lags it
             lo, hi, slack = ap.static_lower, ap.static_upper, ap.static_balance
@@ -565,10 +568,10 @@ CAMERA_MOVES = 0.75
 MAX_FAST_ITERATIONS = 5
 
 
-def _fast_iterations(disp, spacing: float, ap: AnimateParams) -> int:
+def _fast_iterations(speed, spacing: float, ap: AnimateParams) -> int:
     """Iterations a moving camera's frame gets beyond ``camera_iterations``: one for every
-    ``fast_motion`` dot spacings its dots moved (the median), while the frame has fewer
-    than :data:`MAX_FAST_ITERATIONS`.
+    ``fast_motion`` dot spacings its dots moved (``speed``: each dot's, in pixels; the
+    median counts), while the frame has fewer than :data:`MAX_FAST_ITERATIONS`.
 
     A pan brings in a strip of new picture as deep as its motion, which the border's
     cells fill by splits, and three iterations a frame left a fast pan's strip short of a
@@ -578,9 +581,9 @@ def _fast_iterations(disp, spacing: float, ap: AnimateParams) -> int:
     with the exact flow, the picture without the last 3 frames' strips scored the same
     with three or five (0.90-1.06), the whole frame 1.10-1.27 against 0.95-1.13. The
     benchmark's camera clips move 0.38-0.54 spacings a frame and keep three."""
-    if ap.fast_motion <= 0.0 or len(disp) == 0:
+    if ap.fast_motion <= 0.0 or len(speed) == 0:
         return 0
-    moved = float(np.median(np.hypot(disp[:, 0], disp[:, 1]))) / spacing
+    moved = float(np.median(speed)) / spacing
     return max(0, min(int(moved / ap.fast_motion), MAX_FAST_ITERATIONS - ap.camera_iterations))
 
 
